@@ -1,0 +1,1 @@
+"""Shared pieces: the numerical core, config, keys, wire schema, transports and the CLI."""

@@ -1,0 +1,28 @@
+"""The one place where scenario settings become core objects."""
+
+from __future__ import annotations
+
+from common.arm import ArmModel, LinkParams, make_arm
+from common.config import Scenario
+from common.laws import LawGains
+from common.trajectory import SumOfSines
+
+
+def arm_model(sc: Scenario) -> ArmModel:
+    a = sc.arm
+    return make_arm(a.model, LinkParams(m=a.m, l=a.l, r=a.r, I=a.I, g=a.g))
+
+
+def trajectory(sc: Scenario) -> SumOfSines:
+    t = sc.trajectory
+    return SumOfSines(t.offset, t.amplitude, t.omega, t.phase)
+
+
+def position_gains(sc: Scenario) -> LawGains:
+    c = sc.control
+    return LawGains.from_paper((c.k1, c.k2, c.k3, c.k4), c.m, c.n)
+
+
+def velocity_gains(sc: Scenario) -> LawGains:
+    c = sc.control
+    return LawGains.from_paper((c.k5, c.k6, c.k7, c.k8), c.m, c.n)

@@ -1,0 +1,274 @@
+"""Scenario configuration: frozen dataclasses loaded in layers.
+
+defaults (this file: the paper's Section 4) <- scenario TOML file <- `--set section.key=value`.
+Unknown sections or keys, wrong types and out-of-range values raise ConfigError naming the
+field and the value. Every assumption the paper leaves open is a named setting here.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+import typing
+from dataclasses import asdict, dataclass, field, fields, is_dataclass
+from pathlib import Path
+from typing import Any
+
+
+class ConfigError(ValueError):
+    """A scenario setting is unknown, of the wrong type or out of range."""
+
+
+def _check(ok: bool, name: str, value: Any, why: str) -> None:
+    if not ok:
+        raise ConfigError(f"{name} = {value!r}: {why}")
+
+
+def _per_joint(name: str, value: tuple, n: int) -> None:
+    _check(len(value) == n, name, value, f"needs one entry per joint ({n})")
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    duration_s: float = 40.0
+    period_s: float = 0.001        # h: sampling period of both triggers and the servo
+    substeps: int = 1              # RK4 steps of the plant per sample period
+    run_id: str = "default"
+
+    def __post_init__(self) -> None:
+        _check(self.duration_s > 0, "run.duration_s", self.duration_s, "must be > 0")
+        _check(0 < self.period_s <= 0.1, "run.period_s", self.period_s, "must be in (0, 0.1]")
+        _check(self.substeps >= 1, "run.substeps", self.substeps, "must be >= 1")
+        ok = bool(self.run_id) and all(c.isalnum() or c in "-_" for c in self.run_id)
+        _check(ok, "run.run_id", self.run_id, "must be non-empty letters, digits, '-' or '_'")
+
+    @property
+    def samples(self) -> int:
+        return round(self.duration_s / self.period_s)
+
+
+@dataclass(frozen=True)
+class ArmConfig:
+    model: str = "two_link"        # "two_link" (closed form) or "chain" (general n-link)
+    m: tuple[float, ...] = (2.00, 0.85)
+    l: tuple[float, ...] = (0.35, 0.31)
+    r: tuple[float, ...] = (0.175, 0.155)   # ASSUMPTION r_i = l_i / 2 (not printed)
+    I: tuple[float, ...] = (0.06125, 0.02042125)
+    g: float = 9.81                          # ASSUMPTION
+
+    def __post_init__(self) -> None:
+        _check(self.model in ("two_link", "chain"), "arm.model", self.model,
+               "expected 'two_link' or 'chain'")
+        n = len(self.m)
+        _check(n >= 1, "arm.m", self.m, "needs at least one link")
+        _check(self.model != "two_link" or n == 2, "arm.m", self.m, "two_link needs 2 links")
+        for name in ("m", "l", "r", "I"):
+            value = getattr(self, name)
+            _per_joint(f"arm.{name}", value, n)
+            _check(all(v > 0 for v in value), f"arm.{name}", value, "entries must be > 0")
+        _check(self.g >= 0, "arm.g", self.g, "must be >= 0")
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.m)
+
+
+@dataclass(frozen=True)
+class InitialConfig:
+    q: tuple[float, ...] = (0.1, 0.1)
+    qd: tuple[float, ...] = (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class TrajectoryConfig:
+    """x_d,i(t) = offset_i + sum_j amplitude_ij sin(omega_ij t + phase_ij)."""
+
+    offset: tuple[float, ...] = (0.0, 0.0)
+    amplitude: tuple[tuple[float, ...], ...] = ((0.5,), (0.5,))   # ASSUMPTION x_d = 0.5 sin t
+    omega: tuple[tuple[float, ...], ...] = ((1.0,), (1.0,))
+    phase: tuple[tuple[float, ...], ...] = ((0.0,), (0.0,))
+
+    def __post_init__(self) -> None:
+        shape = [len(a) for a in self.amplitude]
+        for name in ("omega", "phase"):
+            value = getattr(self, name)
+            _check([len(a) for a in value] == shape, f"trajectory.{name}", value,
+                   f"must have the shape of trajectory.amplitude {shape}")
+
+
+@dataclass(frozen=True)
+class DisturbanceConfig:
+    enabled: bool = True
+    c_ratio: float = 0.2               # dC = c_ratio C
+    g_ratio: float = 0.2               # dG = g_ratio G
+    force: str = "products"            # ASSUMPTION: f read as products; or "differences", "none"
+    force_omega: tuple[float, ...] = (0.5, 0.8)
+    force_gain: float = 1.0
+
+    def __post_init__(self) -> None:
+        _check(self.force in ("products", "differences", "none"), "disturbance.force",
+               self.force, "expected 'products', 'differences' or 'none'")
+        _check(len(self.force_omega) == 2, "disturbance.force_omega", self.force_omega,
+               "needs 2 entries")
+
+
+@dataclass(frozen=True)
+class ObserverConfig:
+    lambda1: float = 0.01
+    lambda2: float = 1.2
+    eps1: float = 1.2
+    eps1p: float = 1.0
+    eps1pp: float = 1.0
+    eps2: float = 1.0
+    eps2p: float = 1.0
+    eps2pp: float = 1.0
+    gamma: float = 0.5
+    chi1_update: str = "trapezoid"     # "euler" stalls near 1e-5 N m at h = 1 ms
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, float):
+                _check(value > 0, f"observer.{f.name}", value, "must be > 0")
+        _check(0 < self.gamma < 1, "observer.gamma", self.gamma, "must be in (0, 1)")
+        _check(self.chi1_update in ("trapezoid", "euler"), "observer.chi1_update",
+               self.chi1_update, "expected 'trapezoid' or 'euler'")
+
+
+@dataclass(frozen=True)
+class ControlConfig:
+    k1: float = 1.0
+    k2: float = 2.5
+    k3: float = 0.025
+    k4: float = 1e-7
+    k5: float = 0.0025
+    k6: float = 0.025
+    k7: float = 0.025
+    k8: float = 1e-9
+    m: int = 9
+    n: int = 13
+    initial_jump: str = "none"         # ASSUMPTION: no phi_p jump fed forward at t = 0
+
+    def __post_init__(self) -> None:
+        for i in range(1, 9):
+            name = f"k{i}"
+            _check(getattr(self, name) > 0, f"control.{name}", getattr(self, name), "must be > 0")
+        _check(0 < self.m < self.n, "control.m", self.m, f"needs 0 < m < n = {self.n}")
+        _check(self.initial_jump in ("none", "from_zero"), "control.initial_jump",
+               self.initial_jump, "expected 'none' or 'from_zero'")
+
+
+@dataclass(frozen=True)
+class TriggerConfig:
+    etc: bool = True                   # false: every sample updates both loops (no-ETC)
+    rho_p: tuple[float, ...] = (0.1, 0.4)
+    rho_nu: tuple[float, ...] = (0.1, 0.4)
+
+    def __post_init__(self) -> None:
+        for name in ("rho_p", "rho_nu"):
+            value = getattr(self, name)
+            _check(all(0 < v < 1 for v in value), f"trigger.{name}", value,
+                   "entries must be in (0, 1)")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    run: RunConfig = field(default_factory=RunConfig)
+    arm: ArmConfig = field(default_factory=ArmConfig)
+    initial: InitialConfig = field(default_factory=InitialConfig)
+    trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
+    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    observer: ObserverConfig = field(default_factory=ObserverConfig)
+    control: ControlConfig = field(default_factory=ControlConfig)
+    trigger: TriggerConfig = field(default_factory=TriggerConfig)
+
+    def __post_init__(self) -> None:
+        n = self.arm.n_joints
+        _per_joint("initial.q", self.initial.q, n)
+        _per_joint("initial.qd", self.initial.qd, n)
+        _per_joint("trajectory.offset", self.trajectory.offset, n)
+        _per_joint("trajectory.amplitude", self.trajectory.amplitude, n)
+        _per_joint("trigger.rho_p", self.trigger.rho_p, n)
+        _per_joint("trigger.rho_nu", self.trigger.rho_nu, n)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def load(path: str | Path | None = None, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
+    """Defaults <- TOML file <- `section.key=value` overrides."""
+    data: dict[str, Any] = {}
+    if path is not None:
+        try:
+            with open(path, "rb") as fh:
+                data = tomllib.load(fh)
+        except (OSError, tomllib.TOMLDecodeError) as exc:
+            raise ConfigError(f"scenario file {str(path)!r}: {exc}") from exc
+    for item in overrides:
+        section, key, value = _parse_override(item)
+        data.setdefault(section, {})
+        if not isinstance(data[section], dict):
+            raise ConfigError(f"{section} = {data[section]!r}: expected a table")
+        data[section][key] = value
+    return _build(Scenario, data, "")
+
+
+def _parse_override(item: str) -> tuple[str, str, Any]:
+    name, sep, text = item.partition("=")
+    section, dot, key = name.strip().partition(".")
+    if not sep or not dot or not section or not key:
+        raise ConfigError(f"--set {item!r}: expected section.key=value")
+    try:
+        value = tomllib.loads(f"v = {text.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = text.strip()  # a bare word is a string: --set arm.model=chain
+    return section, key.strip(), value
+
+
+def _build(cls: Any, data: Any, prefix: str) -> Any:
+    if not isinstance(data, dict):
+        raise ConfigError(f"{prefix.rstrip('.') or 'scenario'} = {data!r}: expected a table")
+    known = {f.name: f for f in fields(cls)}
+    for key in data:
+        if key not in known:
+            raise ConfigError(f"{prefix}{key}: unknown setting (known: {', '.join(known)})")
+    hints = typing.get_type_hints(cls)
+    kwargs = {}
+    for name in data:
+        tp = hints[name]
+        if is_dataclass(tp):
+            kwargs[name] = _build(tp, data[name], f"{prefix}{name}.")
+        else:
+            kwargs[name] = _coerce(tp, data[name], f"{prefix}{name}")
+    try:
+        return cls(**kwargs)
+    except TypeError as exc:
+        raise ConfigError(f"{prefix.rstrip('.')}: {exc}") from exc
+
+
+def _coerce(tp: Any, value: Any, name: str) -> Any:
+    origin = typing.get_origin(tp)
+    if origin is tuple:
+        inner = typing.get_args(tp)[0]
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"{name} = {value!r}: expected a list")
+        return tuple(_coerce(inner, v, f"{name}[{i}]") for i, v in enumerate(value))
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"{name} = {value!r}: expected a number")
+        if not math.isfinite(value):
+            raise ConfigError(f"{name} = {value!r}: must be finite")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{name} = {value!r}: expected an integer")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{name} = {value!r}: expected true or false")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{name} = {value!r}: expected a string")
+        return value
+    raise ConfigError(f"{name}: unsupported type {tp}")

@@ -1,0 +1,57 @@
+"""Every Zenoh key expression of a run, built in one place.
+
+    etc/<run>/plant/measurement        plant -> observer        every sample
+    etc/<run>/observer/estimate        observer -> plant        every sample
+    etc/<run>/link/sample/<joint>      sensor -> controller     gated (ETM-p or ETM-nu)
+    etc/<run>/link/command/<joint>     controller -> actuator   gated (answer to a sample)
+    etc/<run>/truth, stats/<node>, alive/<node>, sync/<...>     not control traffic
+"""
+
+from __future__ import annotations
+
+MEASUREMENT, ESTIMATE, SAMPLE, COMMAND = "measurement", "estimate", "sample", "command"
+LINKS = (MEASUREMENT, ESTIMATE, SAMPLE, COMMAND)
+GATED = (SAMPLE, COMMAND)
+
+
+class Keys:
+    def __init__(self, run_id: str, n_joints: int):
+        self.run_id = run_id
+        self.root = f"etc/{run_id}"
+        self.measurement = f"{self.root}/plant/measurement"
+        self.estimate = f"{self.root}/observer/estimate"
+        self.sample = [f"{self.root}/link/sample/{j}" for j in range(n_joints)]
+        self.command = [f"{self.root}/link/command/{j}" for j in range(n_joints)]
+        self.truth = f"{self.root}/truth"
+        self._route = {self.measurement: (MEASUREMENT, None), self.estimate: (ESTIMATE, None)}
+        for j in range(n_joints):
+            self._route[self.sample[j]] = (SAMPLE, j)
+            self._route[self.command[j]] = (COMMAND, j)
+
+    def key(self, link: str, joint: int | None) -> str:
+        """The key a message of `link` (and `joint`, on gated links) travels on."""
+        if link == MEASUREMENT:
+            return self.measurement
+        if link == ESTIMATE:
+            return self.estimate
+        assert joint is not None
+        return self.sample[joint] if link == SAMPLE else self.command[joint]
+
+    def route(self, key: str) -> tuple[str, int | None] | None:
+        """(link, joint) of a control key of this run, or None for any other key."""
+        return self._route.get(key)
+
+    def subscription(self, link: str) -> str:
+        """The key expression that subscribes to every key of `link`."""
+        if link in GATED:
+            return f"{self.root}/link/{link}/*"
+        return self.key(link, None)
+
+    def stats(self, node: str) -> str:
+        return f"{self.root}/stats/{node}"
+
+    def alive(self, node: str) -> str:
+        return f"{self.root}/alive/{node}"
+
+    def sync(self, what: str) -> str:
+        return f"{self.root}/sync/{what}"

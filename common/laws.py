@@ -1,0 +1,51 @@
+"""The fixed-time feedback laws and their event triggers, one joint at a time.
+
+phi(e) = -sign(e) (k1 |e|^(2-m/n) + k2 |e|^(m/n) + k3 |e| + k4) is the position law inside
+alpha_nu (26) with gains k1..k4 and the velocity law inside tau (36) with gains k5..k8; the
+trigger functions (28) and (38) share its shape too. The sensor and the controller both call
+these, so a trigger and the law it guards can never disagree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class LawGains:
+    """k_a |e|^a + k_b |e|^b + k_lin |e| + k_0, with a = 2 - m/n and b = m/n."""
+
+    k_a: float
+    k_b: float
+    k_lin: float
+    k_0: float
+    a: float
+    b: float
+
+    @classmethod
+    def from_paper(cls, k: tuple[float, float, float, float], m: int, n: int) -> LawGains:
+        return cls(k[0], k[1], k[2], k[3], 2.0 - m / n, m / n)
+
+
+def sig(a: float, v: float) -> float:
+    """sig^a(v) = sign(v) |v|^a."""
+    if v > 0.0:
+        return v ** a
+    if v < 0.0:
+        return -((-v) ** a)
+    return 0.0
+
+
+def phi(e: float, g: LawGains) -> float:
+    """The law of (26) and (36): phi(e) = -sign(e) (k_a |e|^a + k_b |e|^b + k_lin |e| + k_0)."""
+    if e == 0.0:
+        return 0.0
+    s = abs(e)
+    mag = g.k_a * s ** g.a + g.k_b * s ** g.b + g.k_lin * s + g.k_0
+    return -mag if e > 0.0 else mag
+
+
+def trigger(z: float, e: float, rho: float, g: LawGains) -> float:
+    """Y of (28) and (38): |z| - rho (k_a |e|^a + k_b |e|^b + k_lin |e|) - k_0; fire when >= 0."""
+    s = abs(e)
+    return abs(z) - rho * (g.k_a * s ** g.a + g.k_b * s ** g.b + g.k_lin * s) - g.k_0

@@ -1,0 +1,44 @@
+"""Per-node message accounting: what was sent, received and rejected, per link and joint."""
+
+from __future__ import annotations
+
+from collections import Counter
+from typing import Any
+
+
+class Ledger:
+    def __init__(self) -> None:
+        self.sent: dict[tuple[str, int | None], list[int]] = {}
+        self.received: dict[tuple[str, int | None], list[int]] = {}
+        self.rejected: Counter[tuple[str, str]] = Counter()
+
+    def count_sent(self, link: str, joint: int | None, nbytes: int) -> None:
+        c = self.sent.get((link, joint))
+        if c is None:
+            c = self.sent[(link, joint)] = [0, 0]
+        c[0] += 1
+        c[1] += nbytes
+
+    def count_received(self, link: str, joint: int | None, nbytes: int) -> None:
+        c = self.received.get((link, joint))
+        if c is None:
+            c = self.received[(link, joint)] = [0, 0]
+        c[0] += 1
+        c[1] += nbytes
+
+    def count_rejected(self, link: str, reason: str) -> None:
+        self.rejected[(link, reason)] += 1
+
+    def to_dict(self) -> dict[str, Any]:
+        """A plain, msgpack- and JSON-friendly form: rows of [link, joint, messages, bytes]."""
+        return {
+            "sent": [[lk, j, m, b] for (lk, j), (m, b) in sorted(self.sent.items(), key=_order)],
+            "received": [[lk, j, m, b]
+                         for (lk, j), (m, b) in sorted(self.received.items(), key=_order)],
+            "rejected": [[lk, r, c] for (lk, r), c in sorted(self.rejected.items())],
+        }
+
+
+def _order(item: tuple[tuple[str, int | None], list[int]]) -> tuple[str, int]:
+    (link, joint), _ = item
+    return link, -1 if joint is None else joint

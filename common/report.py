@@ -1,0 +1,135 @@
+"""The end-of-run report: figures from the plant's trace and every node's ledger.
+
+The periodic baseline is one message per joint per sample on each gated link (one per sample on
+the plant-side bus), each the size of the mean payload actually sent on that link.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from common.config import Scenario
+from common.keys import GATED, LINKS
+
+SETTLE_TOL_RAD = 1e-3
+CHECK_TIMES_S = (1.0, 5.0, 10.0)
+OBSERVER_FROM_S = 5.0
+
+
+def build(sc: Scenario, trace: dict[str, np.ndarray], ledgers: dict[str, dict[str, Any]],
+          wall_time_s: float, transport: str) -> dict[str, Any]:
+    n, samples = sc.arm.n_joints, len(trace["t"])
+    t, e_p = trace["t"], np.abs(trace["e_p"])
+    h = sc.run.period_s
+    triggers = {}
+    for name, fired in (("etm_p", trace["etm_p"]), ("etm_nu", trace["etm_nu"]),
+                        ("any", trace["etm_p"] | trace["etm_nu"])):
+        events = fired.sum(axis=0).tolist()
+        triggers[name] = {"events": events,
+                          "saved_pct": [_pct(samples - e, samples) for e in events]}
+    at = {f"{ts:g}": e_p[round(ts / h)].tolist() for ts in CHECK_TIMES_S if round(ts / h) < samples}
+    settle = []
+    for j in range(n):
+        over = np.flatnonzero(e_p[:, j] > SETTLE_TOL_RAD)
+        settle.append(float(t[over[-1]]) if over.size else None)
+    late = t >= OBSERVER_FROM_S
+    w_err = np.abs(trace["w"] - trace["w_hat"])
+    return {
+        "scenario": {"run_id": sc.run.run_id, "duration_s": sc.run.duration_s,
+                     "period_s": h, "etc": sc.trigger.etc, "transport": transport},
+        "samples": [samples] * n,
+        "triggers": triggers,
+        "links": _links(ledgers, n, samples),
+        "tracking": {
+            "abs_e_p_at": at,
+            "abs_e_p_final": e_p[-1].tolist(),
+            "final_time_s": float(t[-1]),
+            "settle_tol_rad": SETTLE_TOL_RAD,
+            "settle_time_s": settle,
+        },
+        "observer": {"max_abs_error_after_5s": (w_err[late].max(axis=0).tolist()
+                                                if late.any() else [None] * n)},
+        "torque": {"max_abs": np.abs(trace["tau"]).max(axis=0).tolist()},
+        "wall_time_s": wall_time_s,
+    }
+
+
+def _pct(part: float, whole: float) -> float:
+    return 100.0 * part / whole if whole else 0.0
+
+
+def _links(ledgers: dict[str, dict[str, Any]], n: int, samples: int) -> dict[str, Any]:
+    def rows(kind: str, link: str) -> list[list]:
+        return [r for led in ledgers.values() for r in led[kind] if r[0] == link]
+
+    out = {}
+    for link in LINKS:
+        sent, recv = rows("sent", link), rows("received", link)
+        joints = range(n) if link in GATED else [None]
+        per = []
+        for j in joints:
+            m = sum(r[2] for r in sent if r[1] == j)
+            b = sum(r[3] for r in sent if r[1] == j)
+            per.append({"joint": j, "sent_messages": m, "sent_bytes": b,
+                        "received_messages": sum(r[2] for r in recv if r[1] == j),
+                        "baseline_messages": samples,
+                        "baseline_bytes": round(samples * b / m) if m else 0})
+        m, b = sum(p["sent_messages"] for p in per), sum(p["sent_bytes"] for p in per)
+        base_m = sum(p["baseline_messages"] for p in per)
+        base_b = sum(p["baseline_bytes"] for p in per)
+        rejected: dict[str, int] = {}
+        for led in ledgers.values():
+            for lk, reason, c in led["rejected"]:
+                if lk == link:
+                    rejected[reason] = rejected.get(reason, 0) + c
+        out[link] = {
+            "sent_messages": m, "sent_bytes": b,
+            "received_messages": sum(p["received_messages"] for p in per),
+            "received_bytes": sum(r[3] for r in recv),
+            "baseline_messages": base_m, "baseline_bytes": base_b,
+            "saved_messages_pct": _pct(base_m - m, base_m),
+            "saved_bytes_pct": _pct(base_b - b, base_b),
+            "rejected": rejected,
+            "per_joint": per if link in GATED else [],
+        }
+    return out
+
+
+def format_table(r: dict[str, Any]) -> str:
+    """The report as a terminal table."""
+    n = len(r["samples"])
+    sc = r["scenario"]
+    lines = [f"run {sc['run_id']}: {r['samples'][0]} samples of {sc['period_s'] * 1e3:g} ms, "
+             f"ETC {'on' if sc['etc'] else 'off'}, transport {sc['transport']}, "
+             f"wall time {r['wall_time_s']:.2f} s", ""]
+    head = f"{'':34}" + "".join(f"{'joint ' + str(j + 1):>14}" for j in range(n))
+    lines.append(head)
+
+    def row(label: str, values: list, fmt: str) -> None:
+        cells = "".join(f"{'-' if v is None else format(v, fmt):>14}" for v in values)
+        lines.append(f"{label:34}{cells}")
+
+    tr = r["triggers"]
+    row("ETM-p events", tr["etm_p"]["events"], "d")
+    row("ETM-p saved [%]", tr["etm_p"]["saved_pct"], ".2f")
+    row("ETM-nu events", tr["etm_nu"]["events"], "d")
+    row("ETM-nu saved [%]", tr["etm_nu"]["saved_pct"], ".2f")
+    row("samples sent (either trigger)", tr["any"]["events"], "d")
+    tk = r["tracking"]
+    for ts, values in tk["abs_e_p_at"].items():
+        row(f"|e_p| at {ts} s [rad]", values, ".3e")
+    row(f"|e_p| at end ({tk['final_time_s']:g} s) [rad]", tk["abs_e_p_final"], ".3e")
+    row(f"last |e_p| > {tk['settle_tol_rad']:g} rad [s]", tk["settle_time_s"], ".3f")
+    row("max |tau| [N m]", r["torque"]["max_abs"], ".3f")
+    row(f"max |w - w_hat| after {OBSERVER_FROM_S:g} s [N m]",
+        r["observer"]["max_abs_error_after_5s"], ".3e")
+    lines += ["", f"{'link':14}{'sent msgs':>12}{'baseline':>12}{'saved':>9}"
+                  f"{'sent bytes':>13}{'baseline':>12}{'saved':>9}{'rejected':>10}"]
+    for name, lk in r["links"].items():
+        lines.append(f"{name:14}{lk['sent_messages']:>12d}{lk['baseline_messages']:>12d}"
+                     f"{lk['saved_messages_pct']:>8.2f}%{lk['sent_bytes']:>13d}"
+                     f"{lk['baseline_bytes']:>12d}{lk['saved_bytes_pct']:>8.2f}%"
+                     f"{sum(lk['rejected'].values()):>10d}")
+    return "\n".join(lines)

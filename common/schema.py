@@ -1,0 +1,151 @@
+"""The wire format: versioned msgpack maps of plain float64 values; the only msgpack user.
+
+Every payload is a map with `v` (schema version), `kind`, `run` (CRC-32 of the run id, so a
+payload replayed from another run is refused even on the right key) and the fields of its
+message. Decoding is strict: anything but exactly the expected map is a SchemaError with a
+short reason (counted by the receiver) and a message naming the field and the value.
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from typing import Any
+
+import msgpack
+
+from common.keys import COMMAND, ESTIMATE, MEASUREMENT, SAMPLE
+from common.messages import Command, Estimate, Measurement, Message, Sample
+
+VERSION = 1
+KIND = {MEASUREMENT: "meas", ESTIMATE: "est", SAMPLE: "smp", COMMAND: "cmd"}
+_FIELDS = {
+    MEASUREMENT: frozenset({"v", "kind", "run", "k", "t", "q", "qd", "qdd", "tau"}),
+    ESTIMATE: frozenset({"v", "kind", "run", "k", "w_hat"}),
+    SAMPLE: frozenset({"v", "kind", "run", "k", "seq", "j", "t", "q", "qd", "p", "nu"}),
+    COMMAND: frozenset({"v", "kind", "run", "k", "seq", "j", "phi_p", "u_nu"}),
+}
+_OPTIONAL = {COMMAND: frozenset({"phi_p", "u_nu"})}
+
+
+class SchemaError(ValueError):
+    """A payload that is not a valid message of its link; `reason` is the counter's name."""
+
+    def __init__(self, reason: str, detail: str):
+        super().__init__(f"{reason}: {detail}")
+        self.reason = reason
+
+
+def run_tag(run_id: str) -> int:
+    return zlib.crc32(run_id.encode())
+
+
+class Codec:
+    """Encodes and strictly decodes the messages of one run with `n_joints` joints."""
+
+    def __init__(self, run_id: str, n_joints: int):
+        self.run = run_tag(run_id)
+        self.n = n_joints
+        self.max_bytes = 256 + 48 * n_joints
+        self._pack = msgpack.Packer(use_bin_type=True).pack
+
+    # -- encode -------------------------------------------------------------------------
+
+    def encode(self, msg: Message) -> bytes:
+        if type(msg) is Measurement:
+            return self._pack({"v": VERSION, "kind": "meas", "run": self.run, "k": msg.k,
+                               "t": msg.t, "q": msg.q, "qd": msg.qd, "qdd": msg.qdd,
+                               "tau": msg.tau})
+        if type(msg) is Estimate:
+            return self._pack({"v": VERSION, "kind": "est", "run": self.run, "k": msg.k,
+                               "w_hat": msg.w_hat})
+        if type(msg) is Sample:
+            return self._pack({"v": VERSION, "kind": "smp", "run": self.run, "k": msg.k,
+                               "seq": msg.seq, "j": msg.joint, "t": msg.t, "q": msg.q,
+                               "qd": msg.qd, "p": msg.etm_p, "nu": msg.etm_nu})
+        if type(msg) is Command:
+            d: dict[str, Any] = {"v": VERSION, "kind": "cmd", "run": self.run, "k": msg.k,
+                                 "seq": msg.seq, "j": msg.joint}
+            if msg.phi_p is not None:
+                d["phi_p"] = msg.phi_p
+            if msg.u_nu is not None:
+                d["u_nu"] = msg.u_nu
+            return self._pack(d)
+        raise TypeError(f"not a message: {msg!r}")
+
+    # -- decode -------------------------------------------------------------------------
+
+    def decode(self, link: str, payload: bytes, joint: int | None = None) -> Message:
+        """The message of `link` in `payload`; `joint` is the joint its key names, if any."""
+        if len(payload) > self.max_bytes:
+            raise SchemaError("oversize", f"{len(payload)} bytes > {self.max_bytes}")
+        try:
+            d = msgpack.unpackb(payload, raw=False, use_list=False, strict_map_key=True)
+        except Exception as exc:  # any byte string may arrive: never let it escape
+            raise SchemaError("malformed", f"not msgpack ({type(exc).__name__})") from None
+        if type(d) is not dict:
+            raise SchemaError("malformed", f"expected a map, got {type(d).__name__}")
+        if d.get("v") != VERSION:
+            raise SchemaError("version", f"v = {d.get('v')!r}, expected {VERSION}")
+        if d.get("kind") != KIND[link]:
+            raise SchemaError("kind", f"kind = {d.get('kind')!r} on the {link} link")
+        if d.get("run") != self.run:
+            raise SchemaError("run", f"run = {d.get('run')!r}, expected {self.run}")
+        keys = d.keys()
+        expected = _FIELDS[link]
+        optional = _OPTIONAL.get(link, frozenset())
+        if not (expected - optional) <= keys or not keys <= expected:
+            missing = sorted(expected - optional - keys)
+            unknown = sorted(str(k) for k in keys - expected)
+            raise SchemaError("fields", f"missing {missing}, unknown {unknown}")
+        k = _int(d, "k")
+        if link == MEASUREMENT:
+            return Measurement(k, _float(d, "t"), self._vec(d, "q"), self._vec(d, "qd"),
+                               self._vec(d, "qdd"), self._vec(d, "tau"))
+        if link == ESTIMATE:
+            return Estimate(k, self._vec(d, "w_hat"))
+        seq, j = _int(d, "seq"), _int(d, "j")
+        if j >= self.n or (joint is not None and j != joint):
+            raise SchemaError("joint", f"j = {j} (key joint {joint}, {self.n} joints)")
+        if link == SAMPLE:
+            return Sample(k, seq, j, _float(d, "t"), _float(d, "q"), _float(d, "qd"),
+                          _bool(d, "p"), _bool(d, "nu"))
+        phi_p = _float(d, "phi_p") if "phi_p" in d else None
+        u_nu = _float(d, "u_nu") if "u_nu" in d else None
+        if phi_p is None and u_nu is None:
+            raise SchemaError("fields", "a command needs phi_p or u_nu")
+        return Command(k, seq, j, phi_p, u_nu)
+
+    def _vec(self, d: dict, name: str) -> tuple[float, ...]:
+        v = d[name]
+        if type(v) is not tuple or len(v) != self.n:
+            raise SchemaError("joint_count", f"{name} = {v!r}: expected {self.n} floats")
+        for x in v:
+            if type(x) is not float:
+                raise SchemaError("type", f"{name} = {v!r}: expected floats")
+            if not math.isfinite(x):
+                raise SchemaError("non_finite", f"{name} = {v!r}")
+        return v
+
+
+def _int(d: dict, name: str) -> int:
+    v = d[name]
+    if type(v) is not int or v < 0:
+        raise SchemaError("type", f"{name} = {v!r}: expected an integer >= 0")
+    return v
+
+
+def _float(d: dict, name: str) -> float:
+    v = d[name]
+    if type(v) is not float:
+        raise SchemaError("type", f"{name} = {v!r}: expected a float")
+    if not math.isfinite(v):
+        raise SchemaError("non_finite", f"{name} = {v!r}")
+    return v
+
+
+def _bool(d: dict, name: str) -> bool:
+    v = d[name]
+    if type(v) is not bool:
+        raise SchemaError("type", f"{name} = {v!r}: expected true or false")
+    return v

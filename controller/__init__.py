@@ -1,0 +1,1 @@
+"""The remote fixed-time feedback laws, answering event samples with commands."""

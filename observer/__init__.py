@@ -1,0 +1,1 @@
+"""The fixed-time disturbance observer (17)-(19)."""

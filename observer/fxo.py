@@ -1,0 +1,90 @@
+"""The fixed-time disturbance observer (13)-(19), sampled every h.
+
+Inputs   x = q [rad], nu = q' [rad/s], q'' [rad/s^2] measured at t_k (under the torque held
+         over the last period), and that torque tau_(k-1) [N m]
+Output   w_hat [N m], the estimate of the lumped disturbance w of (4)
+State    xa, xa' of the auxiliary system (14); chi1_hat, chi2_hat of (17)
+Params   lambda1, lambda2, eps1, eps1', eps1'', eps2, eps2', eps2'', gamma
+
+y'/lambda2 = chi2' = q'' - xa'', and both sides are driven by the same torque at the same state,
+so tau cancels: the estimate at t_k needs no torque of t_k (no algebraic loop with the servo).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from common.arm import ArmModel, Mat, Vec, matvec, solve
+from common.laws import sig
+
+
+@dataclass(frozen=True)
+class ObserverGains:
+    lambda1: float
+    lambda2: float
+    eps1: float
+    eps1p: float
+    eps1pp: float
+    eps2: float
+    eps2p: float
+    eps2pp: float
+    gamma: float
+
+    @property
+    def exponents(self) -> tuple[float, float, float, float]:
+        """(g1, g1', g2, g2') of (17)."""
+        gm = self.gamma
+        return gm / (2 - gm), (4 - 3 * gm) / (2 - gm), gm, (4 - 3 * gm) / (3 - 2 * gm)
+
+
+class FixedTimeObserver:
+    def __init__(self, model: ArmModel, gains: ObserverGains, period_s: float,
+                 chi1_update: str = "trapezoid"):
+        if chi1_update not in ("trapezoid", "euler"):
+            raise ValueError(f"observer.chi1_update: unknown scheme {chi1_update!r}")
+        self.model, self.k, self.h = model, gains, period_s
+        self._trapezoid = chi1_update == "trapezoid"
+        self._g1, self._g1p, self._g2, self._g2p = gains.exponents
+        zero = (0.0,) * model.n
+        self.xa, self.xad = zero, zero        # auxiliary system at rest (ASSUMPTION)
+        self.chi1_hat, self.chi2_hat = zero, zero
+        self._M_prev: Mat | None = None
+
+    def _N(self, e1: float, e2: float) -> float:
+        k = self.k
+        return (k.eps1 * sig(self._g1, e1) + k.eps1p * e1 + k.eps1pp * sig(self._g1p, e1)
+                + k.eps2 * sig(self._g2, e2) + k.eps2p * e2 + k.eps2pp * sig(self._g2p, e2))
+
+    def update(self, x: Vec, nu: Vec, qdd: Vec, tau_prev: Vec) -> Vec:
+        """Advance to this sample and return w_hat (19)."""
+        h, l1 = self.h, self.k.lambda1
+        M, Cqd, G = self.model.terms(x, nu)
+        Minv_tau = solve(M, tau_prev)
+        if self._M_prev is not None:
+            # (14) over the last period, its M^-1 tau averaged over both ends
+            Minv_tau_prev = solve(self._M_prev, tau_prev)
+            xadd = tuple(-l1 * v + 0.5 * (a + b)
+                         for v, a, b in zip(self.xad, Minv_tau_prev, Minv_tau, strict=True))
+            self.xa = tuple(p + h * v + 0.5 * h * h * a
+                            for p, v, a in zip(self.xa, self.xad, xadd, strict=True))
+            self.xad = tuple(v + h * a for v, a in zip(self.xad, xadd, strict=True))
+        self._M_prev = M
+
+        xadd_now = tuple(-l1 * v + a for v, a in zip(self.xad, Minv_tau, strict=True))  # (14)
+        dchi2 = tuple(a - b for a, b in zip(qdd, xadd_now, strict=True))  # y'/lambda2
+        w_lump_hat = tuple(l1 * c2 + d for c2, d in zip(self.chi2_hat, dchi2, strict=True))  # (18)
+        # (19) with Phi = -M^-1 (C nu + G): w_hat = M (w_lump_hat - lambda1 nu) + C nu + G
+        Mw = matvec(M, tuple(a - l1 * v for a, v in zip(w_lump_hat, nu, strict=True)))
+        w_hat = tuple(a + c + g for a, c, g in zip(Mw, Cqd, G, strict=True))
+
+        c1h_new, c2h_new = [], []
+        for xi, ai, vi, avi, c1h, c2h, d in zip(x, self.xa, nu, self.xad, self.chi1_hat,
+                                                self.chi2_hat, dchi2, strict=True):
+            e1 = (xi - ai) - c1h                         # chi1 - chi1_hat
+            e2 = (vi - avi) - c2h                        # chi2 - chi2_hat
+            c2n = c2h + h * (d + self._N(e1, e2))        # (17)
+            c1n = c1h + (0.5 * h * (c2h + c2n) if self._trapezoid else h * c2h)
+            c1h_new.append(c1n)
+            c2h_new.append(c2n)
+        self.chi1_hat, self.chi2_hat = tuple(c1h_new), tuple(c2h_new)
+        return w_hat

@@ -1,0 +1,47 @@
+"""The local servo at the robot (36), with the latest delivered commands:
+
+    tau = M(x) (u_nu + alpha_nu') + C(x, nu) nu + G(x) - w_hat                      (36)
+
+u_nu = phi_nu(e_nu(t_k)) and phi_p(e_p(t_k)) come from the controller and are held between
+events; M, C, G and w_hat use every sample's state (holding them too diverges). Between ETM-p
+events alpha_nu' = x_d''; the sample a new phi_p is applied, its jump is fed forward once:
+alpha_nu' = x_d'' + (phi_p,new - phi_p,old) / h.
+"""
+
+from __future__ import annotations
+
+from common.arm import ArmModel, Vec, matvec
+from common.trajectory import SumOfSines
+
+
+class Actuator:
+    def __init__(self, model: ArmModel, traj: SumOfSines, period_s: float, initial_jump: str):
+        if initial_jump not in ("none", "from_zero"):
+            raise ValueError(f"control.initial_jump: unknown policy {initial_jump!r}")
+        n = model.n
+        self.model, self.traj, self.h = model, traj, period_s
+        self._from_zero = initial_jump == "from_zero"
+        self.phi_p: list[float | None] = [None] * n
+        self.u_nu = [0.0] * n                    # zero until the first command arrives
+        self._jump = [0.0] * n
+
+    def apply(self, joint: int, phi_p: float | None, u_nu: float | None) -> None:
+        """Take one delivered command."""
+        if phi_p is not None:
+            old = self.phi_p[joint]
+            if old is None:  # the first command: no jump unless differentiating from zero
+                old = 0.0 if self._from_zero else phi_p
+            self._jump[joint] += phi_p - old
+            self.phi_p[joint] = phi_p
+        if u_nu is not None:
+            self.u_nu[joint] = u_nu
+
+    def torque(self, t: float, q: Vec, qd: Vec, w_hat: Vec) -> Vec:
+        """tau of (36) at this sample; consumes the pending phi_p jumps."""
+        _, _, xdd = self.traj.at(t)
+        M, Cqd, G = self.model.terms(q, qd)
+        acc = tuple(u + a + jmp / self.h
+                    for u, a, jmp in zip(self.u_nu, xdd, self._jump, strict=True))
+        self._jump = [0.0] * len(q)
+        Ma = matvec(M, acc)
+        return tuple(m + c + g - w for m, c, g, w in zip(Ma, Cqd, G, w_hat, strict=True))  # (36)

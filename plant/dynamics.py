@@ -1,0 +1,55 @@
+"""The true arm, nominal model plus disturbance, and its fixed-step integrator.
+
+    nu' = M^-1(x) [tau - C(x, nu) nu - G(x) + w]          (3)
+
+States q [rad], qd [rad/s]; input tau [N m], held constant over each sample period (zero-order
+hold, as a real actuator between two servo updates); output qdd [rad/s^2], what an
+accelerometer at the joints would read.
+"""
+
+from __future__ import annotations
+
+from common.arm import ArmModel, Vec, solve
+from plant.disturbance import Disturbance
+
+
+class TrueArm:
+    def __init__(self, model: ArmModel, disturbance: Disturbance | None):
+        self.model = model
+        self.disturbance = disturbance
+
+    def accel(self, t: float, q: Vec, qd: Vec, tau: Vec) -> tuple[Vec, Vec]:
+        """Return (q'', w) at this state under torque tau."""
+        M, Cqd, G = self.model.terms(q, qd)
+        if self.disturbance is None:
+            w: Vec = (0.0,) * len(q)
+        else:
+            w = self.disturbance.w(t, Cqd, G, self.model.jacobian(q))
+        rhs = tuple(ta - c - g + wi for ta, c, g, wi in zip(tau, Cqd, G, w, strict=True))
+        return solve(M, rhs), w  # (3)
+
+    def step(self, t: float, q: Vec, qd: Vec, tau: Vec, h: float, substeps: int) -> tuple[Vec, Vec]:
+        """Classical RK4 over [t, t + h] in `substeps` equal steps, tau held."""
+        dt = h / substeps
+        for i in range(substeps):
+            ti = t + i * dt
+            a1, _ = self.accel(ti, q, qd, tau)
+            q2 = _axpy(q, 0.5 * dt, qd)
+            v2 = _axpy(qd, 0.5 * dt, a1)
+            a2, _ = self.accel(ti + 0.5 * dt, q2, v2, tau)
+            q3 = _axpy(q, 0.5 * dt, v2)
+            v3 = _axpy(qd, 0.5 * dt, a2)
+            a3, _ = self.accel(ti + 0.5 * dt, q3, v3, tau)
+            q4 = _axpy(q, dt, v3)
+            v4 = _axpy(qd, dt, a3)
+            a4, _ = self.accel(ti + dt, q4, v4, tau)
+            s = dt / 6.0
+            q = tuple(x + s * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                      for x, k1, k2, k3, k4 in zip(q, qd, v2, v3, v4, strict=True))
+            qd = tuple(x + s * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                       for x, k1, k2, k3, k4 in zip(qd, a1, a2, a3, a4, strict=True))
+        return q, qd
+
+
+def _axpy(y: Vec, a: float, x: Vec) -> Vec:
+    return tuple(yi + a * xi for yi, xi in zip(y, x, strict=True))

@@ -1,0 +1,45 @@
+"""The sensor at the robot: samples q and q' every h and runs ETM-p (29) and ETM-nu (39).
+
+Per joint, in the paper's order: ETM-p on e_p = x - x_d; then alpha_nu (26) from the joint's
+latest event-sampled e_p(t_k); then ETM-nu on e_nu = nu - alpha_nu. Each joint has its own
+trigger, last event and held error. Both fire at t = 0; with ETC off both fire every sample.
+"""
+
+from __future__ import annotations
+
+from common.arm import Vec
+from common.laws import LawGains, phi, trigger
+from common.trajectory import SumOfSines
+
+
+class Sensor:
+    def __init__(self, traj: SumOfSines, gains_p: LawGains, gains_nu: LawGains,
+                 rho_p: Vec, rho_nu: Vec, etc: bool):
+        n = len(rho_p)
+        self.traj, self.gp, self.gv = traj, gains_p, gains_nu
+        self.rho_p, self.rho_nu, self.etc = rho_p, rho_nu, etc
+        self._phi_p_k = [0.0] * n     # phi_p(e_p(t_k)) of the last ETM-p event
+        self._phi_nu_k = [0.0] * n    # phi_nu(e_nu(t_k)) of the last ETM-nu event
+        self._started = False
+
+    def check(self, t: float, q: Vec, qd: Vec) -> tuple[list[tuple[bool, bool]], Vec, Vec, Vec]:
+        """Return per joint (ETM-p fired, ETM-nu fired), and x_d, e_p, e_nu at this sample."""
+        xd, vd, _ = self.traj.at(t)
+        force = not (self.etc and self._started)
+        self._started = True
+        fired, e_p, e_nu = [], [], []
+        for j in range(len(q)):
+            ep = q[j] - xd[j]
+            phi_p = phi(ep, self.gp)
+            p = force or trigger(phi_p - self._phi_p_k[j], ep, self.rho_p[j], self.gp) >= 0.0  # (27)-(29)
+            if p:
+                self._phi_p_k[j] = phi_p
+            env = qd[j] - (vd[j] + self._phi_p_k[j])  # e_nu = nu - alpha_nu (26)
+            phi_nu = phi(env, self.gv)
+            v = force or trigger(phi_nu - self._phi_nu_k[j], env, self.rho_nu[j], self.gv) >= 0.0  # (37)-(39)
+            if v:
+                self._phi_nu_k[j] = phi_nu
+            fired.append((p, v))
+            e_p.append(ep)
+            e_nu.append(env)
+        return fired, xd, tuple(e_p), tuple(e_nu)
