@@ -222,6 +222,10 @@ def matvec(A: Mat, x: Vec) -> Vec:
 
 def tmatvec(A: Mat, x: Vec) -> Vec:
     """A^T x."""
+    if len(A) == 2 and len(x) == 2:
+        r0, r1 = A
+        x0, x1 = x
+        return tuple([a * x0 + b * x1 for a, b in zip(r0, r1, strict=True)])
     return tuple(sum(A[i][j] * x[i] for i in range(len(A))) for j in range(len(A[0])))
 
 

@@ -5,7 +5,9 @@
 u_nu = phi_nu(e_nu(t_k)) and phi_p(e_p(t_k)) come from the controller and are held between
 events; M, C, G and w_hat use every sample's state (holding them too diverges). Between ETM-p
 events alpha_nu' = x_d''; the sample a new phi_p is applied, its jump is fed forward once:
-alpha_nu' = x_d'' + (phi_p,new - phi_p,old) / h.
+alpha_nu' = x_d'' + (phi_p,new - phi_p,old) / h. At t = 0 there is no old value: by default
+no jump is fed forward (ASSUMPTION); `from_zero` differentiates alpha_nu from alpha_nu(0-) = 0
+instead, which brings the velocity loop on track at once at the price of one large torque.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ class Actuator:
             raise ValueError(f"control.initial_jump: unknown policy {initial_jump!r}")
         n = model.n
         self.model, self.traj, self.h = model, traj, period_s
-        self._from_zero = initial_jump == "from_zero"
+        self._kick = initial_jump == "from_zero"  # pending: the first sample's alpha_nu(0) / h
         self.phi_p: list[float | None] = [None] * n
         self.u_nu = [0.0] * n                    # zero until the first command arrives
         self._jump = [0.0] * n
@@ -29,16 +31,18 @@ class Actuator:
         """Take one delivered command."""
         if phi_p is not None:
             old = self.phi_p[joint]
-            if old is None:  # the first command: no jump unless differentiating from zero
-                old = 0.0 if self._from_zero else phi_p
-            self._jump[joint] += phi_p - old
+            self._jump[joint] += phi_p - (phi_p if old is None else old)
             self.phi_p[joint] = phi_p
         if u_nu is not None:
             self.u_nu[joint] = u_nu
 
     def torque(self, t: float, q: Vec, qd: Vec, w_hat: Vec) -> Vec:
         """tau of (36) at this sample; consumes the pending phi_p jumps."""
-        _, _, xdd = self.traj.at(t)
+        _, vd, xdd = self.traj.at(t)
+        if self._kick:
+            self._kick = False
+            self._jump = [jmp + v + (p or 0.0) for jmp, v, p in zip(self._jump, vd, self.phi_p,
+                                                                    strict=True)]
         M, Cqd, G = self.model.terms(q, qd)
         acc = tuple(u + a + jmp / self.h
                     for u, a, jmp in zip(self.u_nu, xdd, self._jump, strict=True))

@@ -33,5 +33,5 @@ class Disturbance:
     def w(self, t: float, Cqd: Vec, G: Vec, J: Mat) -> Vec:
         """w of (4), from this state's C(x, nu) nu, G(x) and J(x)."""
         JTf = tmatvec(J, self.f(t))
-        return tuple(-self.c_ratio * c - self.g_ratio * g - jf
-                     for c, g, jf in zip(Cqd, G, JTf, strict=True))
+        cr, gr = self.c_ratio, self.g_ratio
+        return tuple([-cr * c - gr * g - jf for c, g, jf in zip(Cqd, G, JTf, strict=True)])

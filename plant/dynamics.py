@@ -25,7 +25,7 @@ class TrueArm:
             w: Vec = (0.0,) * len(q)
         else:
             w = self.disturbance.w(t, Cqd, G, self.model.jacobian(q))
-        rhs = tuple(ta - c - g + wi for ta, c, g, wi in zip(tau, Cqd, G, w, strict=True))
+        rhs = tuple([ta - c - g + wi for ta, c, g, wi in zip(tau, Cqd, G, w, strict=True)])
         return solve(M, rhs), w  # (3)
 
     def step(self, t: float, q: Vec, qd: Vec, tau: Vec, h: float, substeps: int) -> tuple[Vec, Vec]:
@@ -44,12 +44,12 @@ class TrueArm:
             v4 = _axpy(qd, dt, a3)
             a4, _ = self.accel(ti + dt, q4, v4, tau)
             s = dt / 6.0
-            q = tuple(x + s * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-                      for x, k1, k2, k3, k4 in zip(q, qd, v2, v3, v4, strict=True))
-            qd = tuple(x + s * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-                       for x, k1, k2, k3, k4 in zip(qd, a1, a2, a3, a4, strict=True))
+            q = tuple([x + s * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                       for x, k1, k2, k3, k4 in zip(q, qd, v2, v3, v4, strict=True)])
+            qd = tuple([x + s * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                        for x, k1, k2, k3, k4 in zip(qd, a1, a2, a3, a4, strict=True)])
         return q, qd
 
 
 def _axpy(y: Vec, a: float, x: Vec) -> Vec:
-    return tuple(yi + a * xi for yi, xi in zip(y, x, strict=True))
+    return tuple([yi + a * xi for yi, xi in zip(y, x, strict=True)])
