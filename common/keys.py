@@ -23,7 +23,8 @@ class Keys:
         self.sample = [f"{self.root}/link/sample/{j}" for j in range(n_joints)]
         self.command = [f"{self.root}/link/command/{j}" for j in range(n_joints)]
         self.truth = f"{self.root}/truth"
-        self._route = {self.measurement: (MEASUREMENT, None), self.estimate: (ESTIMATE, None)}
+        self._route: dict[str, tuple[str, int | None]] = {
+            self.measurement: (MEASUREMENT, None), self.estimate: (ESTIMATE, None)}
         for j in range(n_joints):
             self._route[self.sample[j]] = (SAMPLE, j)
             self._route[self.command[j]] = (COMMAND, j)

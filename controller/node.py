@@ -15,8 +15,8 @@ from common.messages import Command, Message, Rejected, Sample
 
 
 class ControllerNode:
-    name = "controller"
-    subscriptions = (SAMPLE,)
+    name: str = "controller"
+    subscriptions: tuple[str, ...] = (SAMPLE,)
 
     def __init__(self, sc: Scenario):
         n = sc.arm.n_joints
@@ -32,7 +32,7 @@ class ControllerNode:
         assert type(msg) is Sample
         j = msg.joint
         if msg.seq < self._next_seq[j]:
-            raise Rejected("stale", f"sample seq {msg.seq} of joint {j} after {self._next_seq[j] - 1}")
+            raise Rejected("stale", f"sample seq {msg.seq} of joint {j} already answered")
         self._next_seq[j] = msg.seq + 1
         xd, vd, _ = self.traj.at(msg.t)
         phi_p = u_nu = None

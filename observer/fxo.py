@@ -63,19 +63,19 @@ class FixedTimeObserver:
         if self._M_prev is not None:
             # (14) over the last period, its M^-1 tau averaged over both ends
             Minv_tau_prev = solve(self._M_prev, tau_prev)
-            xadd = tuple(-l1 * v + 0.5 * (a + b)
-                         for v, a, b in zip(self.xad, Minv_tau_prev, Minv_tau, strict=True))
-            self.xa = tuple(p + h * v + 0.5 * h * h * a
-                            for p, v, a in zip(self.xa, self.xad, xadd, strict=True))
-            self.xad = tuple(v + h * a for v, a in zip(self.xad, xadd, strict=True))
+            xadd = [-l1 * v + 0.5 * (a + b)
+                    for v, a, b in zip(self.xad, Minv_tau_prev, Minv_tau, strict=True)]
+            self.xa = tuple([p + h * v + 0.5 * h * h * a
+                             for p, v, a in zip(self.xa, self.xad, xadd, strict=True)])
+            self.xad = tuple([v + h * a for v, a in zip(self.xad, xadd, strict=True)])
         self._M_prev = M
 
-        xadd_now = tuple(-l1 * v + a for v, a in zip(self.xad, Minv_tau, strict=True))  # (14)
-        dchi2 = tuple(a - b for a, b in zip(qdd, xadd_now, strict=True))  # y'/lambda2
-        w_lump_hat = tuple(l1 * c2 + d for c2, d in zip(self.chi2_hat, dchi2, strict=True))  # (18)
+        # y'/lambda2 = chi2' = q'' - xa'', with xa'' from (14)
+        dchi2 = [a + l1 * v - b for a, v, b in zip(qdd, self.xad, Minv_tau, strict=True)]
+        w_lump_hat = [l1 * c2 + d for c2, d in zip(self.chi2_hat, dchi2, strict=True)]  # (18)
         # (19) with Phi = -M^-1 (C nu + G): w_hat = M (w_lump_hat - lambda1 nu) + C nu + G
-        Mw = matvec(M, tuple(a - l1 * v for a, v in zip(w_lump_hat, nu, strict=True)))
-        w_hat = tuple(a + c + g for a, c, g in zip(Mw, Cqd, G, strict=True))
+        Mw = matvec(M, tuple([a - l1 * v for a, v in zip(w_lump_hat, nu, strict=True)]))
+        w_hat = tuple([a + c + g for a, c, g in zip(Mw, Cqd, G, strict=True)])
 
         c1h_new, c2h_new = [], []
         for xi, ai, vi, avi, c1h, c2h, d in zip(x, self.xa, nu, self.xad, self.chi1_hat,

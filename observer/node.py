@@ -11,8 +11,8 @@ from observer.fxo import FixedTimeObserver, ObserverGains
 
 
 class ObserverNode:
-    name = "observer"
-    subscriptions = (MEASUREMENT,)
+    name: str = "observer"
+    subscriptions: tuple[str, ...] = (MEASUREMENT,)
 
     def __init__(self, sc: Scenario):
         o = sc.observer

@@ -13,7 +13,7 @@ from common.arm import Mat, Vec, tmatvec
 
 
 class Disturbance:
-    def __init__(self, c_ratio: float, g_ratio: float, force: str, omega: tuple[float, float],
+    def __init__(self, c_ratio: float, g_ratio: float, force: str, omega: tuple[float, ...],
                  gain: float):
         if force not in ("products", "differences", "none"):
             raise ValueError(f"disturbance.force: unknown form {force!r}")

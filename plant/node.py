@@ -20,8 +20,8 @@ from plant.trace import Trace
 
 
 class PlantNode:
-    name = "plant"
-    subscriptions = (ESTIMATE, COMMAND)
+    name: str = "plant"
+    subscriptions: tuple[str, ...] = (ESTIMATE, COMMAND)
 
     def __init__(self, sc: Scenario):
         n, d = sc.arm.n_joints, sc.disturbance
@@ -87,8 +87,8 @@ class PlantNode:
             self.actuator.apply(c.joint, c.phi_p, c.u_nu)
         self._commands.clear()
         tau = self.actuator.torque(t, self.q, self.qd, self._w_hat)
-        self.trace.record(self.q, self.qd, self._qdd, tau, self._x_d, self._e_p, self._e_nu, self._w,
-                          self._w_hat, tuple(p for p, _ in self._fired),
+        self.trace.record(self.q, self.qd, self._qdd, tau, self._x_d, self._e_p, self._e_nu,
+                          self._w, self._w_hat, tuple(p for p, _ in self._fired),
                           tuple(v for _, v in self._fired))
         self.q, self.qd = self.arm.step(t, self.q, self.qd, tau, self.h, self.substeps)
         self.tau_prev = tau

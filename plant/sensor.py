@@ -31,12 +31,14 @@ class Sensor:
         for j in range(len(q)):
             ep = q[j] - xd[j]
             phi_p = phi(ep, self.gp)
-            p = force or trigger(phi_p - self._phi_p_k[j], ep, self.rho_p[j], self.gp) >= 0.0  # (27)-(29)
+            z_p = phi_p - self._phi_p_k[j]                                  # (27)
+            p = force or trigger(z_p, ep, self.rho_p[j], self.gp) >= 0.0    # (28)-(29)
             if p:
                 self._phi_p_k[j] = phi_p
             env = qd[j] - (vd[j] + self._phi_p_k[j])  # e_nu = nu - alpha_nu (26)
             phi_nu = phi(env, self.gv)
-            v = force or trigger(phi_nu - self._phi_nu_k[j], env, self.rho_nu[j], self.gv) >= 0.0  # (37)-(39)
+            z_nu = phi_nu - self._phi_nu_k[j]                               # (37)
+            v = force or trigger(z_nu, env, self.rho_nu[j], self.gv) >= 0.0  # (38)-(39)
             if v:
                 self._phi_nu_k[j] = phi_nu
             fired.append((p, v))

@@ -1,0 +1,97 @@
+"""The single-process reference run reproduces the paper's scenario and counts every message."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from common import config
+from common.run import run_memory
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return run_memory(config.load())
+
+
+@pytest.fixture(scope="module")
+def no_etc():
+    return run_memory(config.load(None, ["trigger.etc=false"]))
+
+
+def test_both_triggers_save_at_least_95_percent_on_each_joint(paper):
+    tr = paper.report["triggers"]
+    assert paper.report["samples"] == [40_000, 40_000]
+    for name in ("etm_p", "etm_nu"):
+        assert all(s >= 95.0 for s in tr[name]["saved_pct"]), tr[name]
+
+
+@pytest.mark.parametrize("run", ["paper", "no_etc"])
+def test_tracks_to_1e_3_rad_and_estimates_w_to_1e_7(run, request):
+    rep = request.getfixturevalue(run).report
+    assert max(rep["tracking"]["abs_e_p_final"]) <= 1e-3
+    assert max(rep["observer"]["max_abs_error_after_5s"]) <= 1e-7
+
+
+def test_gated_link_messages_equal_trigger_events_joint_by_joint(paper):
+    events = paper.report["triggers"]["any"]["events"]
+    fired = paper.trace["etm_p"] | paper.trace["etm_nu"]
+    assert events == fired.sum(axis=0).tolist()
+    for link in ("sample", "command"):
+        per = paper.report["links"][link]["per_joint"]
+        assert [p["sent_messages"] for p in per] == events
+        assert [p["received_messages"] for p in per] == events
+
+
+def test_no_etc_sends_one_sample_and_one_command_per_joint_per_period(no_etc):
+    for link in ("sample", "command"):
+        per = no_etc.report["links"][link]["per_joint"]
+        assert [p["sent_messages"] for p in per] == [40_000, 40_000]
+        assert no_etc.report["links"][link]["saved_messages_pct"] == 0.0
+    assert no_etc.report["links"]["measurement"]["sent_messages"] == 40_000
+    assert no_etc.report["links"]["estimate"]["received_messages"] == 40_000
+
+
+def test_nothing_is_rejected_or_lost_in_a_clean_run(paper):
+    for name, link in paper.report["links"].items():
+        assert link["rejected"] == {}, name
+        assert link["sent_messages"] == link["received_messages"], name
+        assert link["sent_bytes"] == link["received_bytes"], name
+
+
+def test_same_scenario_twice_gives_identical_traces():
+    sc = config.load(None, ["run.duration_s=1.0"])
+    a, b = run_memory(sc).trace, run_memory(sc).trace
+    for key in a:
+        assert np.array_equal(a[key], b[key]), key
+
+
+def test_cli_writes_report_json_and_trace(tmp_path):
+    js, tr = tmp_path / "r.json", tmp_path / "t.npz"
+    res = subprocess.run([sys.executable, "-m", "common.cli", "run", "--transport", "memory",
+                          "--set", "run.duration_s=0.5", "--json", str(js), "--trace", str(tr)],
+                         capture_output=True, text=True, timeout=60, check=True)
+    assert "ETM-p events" in res.stdout
+    rep = json.loads(js.read_text())
+    for path in ("triggers.etm_p.events", "triggers.etm_nu.events", "samples",
+                 "links.sample.sent_messages", "links.command.sent_bytes",
+                 "links.sample.baseline_messages", "tracking.abs_e_p_final",
+                 "tracking.settle_time_s", "observer.max_abs_error_after_5s", "torque.max_abs",
+                 "wall_time_s"):
+        node = rep
+        for part in path.split("."):
+            node = node[part]
+    assert rep["samples"] == [500, 500]
+    with np.load(tr) as data:
+        assert data["q"].shape == (500, 2)
+        assert set(data.files) >= {"t", "q", "qd", "tau", "e_p", "e_nu", "w", "w_hat", "etm_p",
+                                   "etm_nu"}
+
+
+def test_cli_rejects_a_bad_setting_naming_field_and_value():
+    res = subprocess.run([sys.executable, "-m", "common.cli", "run", "--set",
+                          "trigger.rho_p=[0.1, 1.5]"], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2
+    assert "trigger.rho_p" in res.stderr and "1.5" in res.stderr
