@@ -214,7 +214,7 @@ def make_arm(kind: str, p: LinkParams) -> ArmModel:
 
 def matvec(A: Mat, x: Vec) -> Vec:
     """A x."""
-    if len(x) == 2:
+    if len(x) == 2 and len(A) == 2:
         (a, b), (c, d) = A
         return (a * x[0] + b * x[1], c * x[0] + d * x[1])
     return tuple(sum(a * b for a, b in zip(row, x, strict=True)) for row in A)

@@ -7,30 +7,93 @@ import json
 import logging
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from common import config, report
-from common.config import ConfigError
+from common.config import ConfigError, Scenario
+
+ROLE_NAMES = ("plant", "observer", "controller")
 
 
 def _scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", type=Path, help="scenario TOML file (default: the paper's)")
     p.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="SECTION.KEY=VALUE", help="override one setting (repeatable)")
+    p.add_argument("--run-id", help="run id: every key lives under etc/<run-id>/ "
+                                    "(default: run.run_id of the scenario)")
+
+
+def _output_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", type=Path, help="write the report as JSON")
+    p.add_argument("--trace", type=Path, help="write the full time series as .npz")
+    p.add_argument("--quiet", action="store_true", help="do not print the report table")
+
+
+def _clock_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--clock", choices=("lockstep", "realtime"), default="lockstep",
+                   help="lockstep: virtual time, deterministic, as fast as possible; "
+                        "realtime: samples paced at h on the wall clock")
+    p.add_argument("--no-pin", action="store_true",
+                   help="do not pin the co-simulation processes to one CPU (pinning is faster "
+                        "on small machines: see README)")
+    p.add_argument("--pin-cpu", type=int, default=0, help="the CPU to pin to (default 0)")
+    p.add_argument("--timeout-s", type=float, default=10.0,
+                   help="lockstep: the longest wait for an answer before the run fails")
+
+
+def _net_args(p: argparse.ArgumentParser, listen_default: list[str] | None) -> None:
+    p.add_argument("--mode", choices=("peer", "client"), default="peer",
+                   help="zenoh session mode (default peer: direct links between roles)")
+    p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                   help="zenoh endpoint to connect to, e.g. tcp/10.0.0.1:7447 (repeatable)")
+    p.add_argument("--listen", action="append", default=listen_default, metavar="ENDPOINT",
+                   help="zenoh endpoint to listen on (peer default: tcp/127.0.0.1:0)")
+    p.add_argument("--lowlatency", action="store_true",
+                   help="zenoh's low-latency unicast transport (QoS off); all roles must agree")
+    p.add_argument("--startup-timeout-s", type=float, default=60.0,
+                   help="how long to wait for the other roles to appear")
 
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="etc-cosim", description=__doc__)
     p.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
     sub = p.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("run", help="run a scenario and print its report")
+
+    r = sub.add_parser("run", help="run a scenario end to end and print its report")
     _scenario_args(r)
-    r.add_argument("--transport", choices=("memory",), default="memory")
-    r.add_argument("--json", type=Path, help="write the report as JSON")
-    r.add_argument("--trace", type=Path, help="write the full time series as .npz")
-    r.add_argument("--quiet", action="store_true", help="do not print the report table")
+    _output_args(r)
+    r.add_argument("--transport", choices=("zenoh", "memory"), default="zenoh",
+                   help="zenoh: a router and three processes (default); memory: the "
+                        "single-process reference run")
+    _clock_args(r)
+    r.add_argument("--connect", help="use the router at this endpoint instead of starting one")
+    r.add_argument("--lowlatency", action="store_true",
+                   help="zenoh's low-latency unicast transport (QoS off) on every role")
+    r.add_argument("--run-timeout-s", type=float,
+                   help="stop the run after this long (default 120 s + 5 x the duration)")
+
+    ro = sub.add_parser("router", help="a zenoh router (a Python session in router mode)")
+    ro.add_argument("--listen", action="append", default=[], metavar="ENDPOINT", required=True)
+    ro.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                    help="another router to link to (repeatable)")
+
+    for role in ROLE_NAMES:
+        rp = sub.add_parser(role, help=f"run the {role} role against a zenoh fabric")
+        _scenario_args(rp)
+        _clock_args(rp)
+        _net_args(rp, None)
+        if role == "plant":
+            _output_args(rp)
     return p
+
+
+def _load(args: argparse.Namespace) -> Scenario:
+    overrides = list(args.overrides)
+    if args.run_id:
+        overrides.append(f"run.run_id={json.dumps(args.run_id)}")
+    return config.load(args.scenario, overrides)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -38,28 +101,96 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     try:
-        sc = config.load(args.scenario, args.overrides)
+        if args.command == "router":
+            return _router(args)
+        sc = _load(args)
+        if args.command == "run":
+            return _run(args, sc)
+        return _role(args, sc)
     except ConfigError as exc:
         print(f"etc-cosim: bad scenario: {exc}", file=sys.stderr)
         return 2
-    if args.command == "run":
+    except KeyboardInterrupt:
+        return 130
+
+
+def _router(args: argparse.Namespace) -> int:
+    from common.roles import serve_router
+    from common.transport import NetConfig
+
+    return serve_router(NetConfig("router", tuple(args.listen), tuple(args.connect)))
+
+
+def _run(args: argparse.Namespace, sc: Scenario) -> int:
+    if args.transport == "memory":
         from common.run import run_memory
 
         out = run_memory(sc)
-        write_outputs(out.report, out.trace, args.json, args.trace, args.quiet)
+        write_outputs(out.report, out.trace, args)
+        return 0
+    from common.launch import launch
+
+    role_args = _passthrough(args, ("scenario", "overrides", "clock", "timeout_s", "lowlatency"))
+    role_args += ["--run-id", sc.run.run_id]
+    role_args += ["--no-pin"] if args.no_pin else ["--pin-cpu", str(args.pin_cpu)]
+    if args.verbose:
+        role_args.insert(0, "-v")
+    plant_args = _passthrough(args, ("json", "trace", "quiet"))
+    timeout = args.run_timeout_s or 120.0 + 5.0 * sc.run.duration_s
+    return launch(role_args, plant_args, args.connect, timeout)
+
+
+def _passthrough(args: argparse.Namespace, names: tuple[str, ...]) -> list[str]:
+    """The role subcommands' flags for these parsed options."""
+    out: list[str] = []
+    for name in names:
+        value = getattr(args, name)
+        flag = "--set" if name == "overrides" else "--" + name.replace("_", "-")
+        if value is None or value is False:
+            continue
+        if value is True:
+            out.append(flag)
+        elif isinstance(value, list):
+            for v in value:
+                out += [flag, str(v)]
+        else:
+            out += [flag, str(value)]
+    return out
+
+
+def _role(args: argparse.Namespace, sc: Scenario) -> int:
+    from common.roles import RoleOptions, serve_plant, serve_responder
+    from common.transport import NetConfig, TransportError
+
+    listen = args.listen or (["tcp/127.0.0.1:0"] if args.mode == "peer" else [])
+    net = NetConfig(args.mode, tuple(listen), tuple(args.connect), lowlatency=args.lowlatency)
+    opts = RoleOptions(net, clock=args.clock, timeout_s=args.timeout_s,
+                       startup_timeout_s=args.startup_timeout_s,
+                       pin_cpu=None if args.no_pin else args.pin_cpu)
+    try:
+        if args.command != "plant":
+            return serve_responder(sc, args.command, opts)
+        result = serve_plant(sc, opts)
+    except TransportError as exc:
+        print(f"etc-cosim {args.command}: {exc}", file=sys.stderr)
+        return 1
+    if result.report is not None:
+        write_outputs(result.report, result.trace, args)
+    if result.error:
+        print(f"etc-cosim plant: {result.error}", file=sys.stderr)
+        return 1
     return 0
 
 
-def write_outputs(rep: dict, trace: dict, json_path: Path | None, trace_path: Path | None,
-                  quiet: bool) -> None:
-    if not quiet:
-        print(report.format_table(rep))
-    if json_path is not None:
-        json_path.parent.mkdir(parents=True, exist_ok=True)
-        json_path.write_text(json.dumps(rep, indent=2) + "\n")
-    if trace_path is not None:
-        trace_path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(trace_path, **trace)
+def write_outputs(rep: dict[str, Any], trace: dict[str, Any], args: argparse.Namespace) -> None:
+    if not args.quiet:
+        print(report.format_table(rep), flush=True)
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(rep, indent=2) + "\n")
+    if args.trace is not None:
+        args.trace.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(args.trace, **trace)
 
 
 if __name__ == "__main__":

@@ -36,8 +36,9 @@ class RunConfig:
     run_id: str = "default"
 
     def __post_init__(self) -> None:
-        _check(self.duration_s > 0, "run.duration_s", self.duration_s, "must be > 0")
         _check(0 < self.period_s <= 0.1, "run.period_s", self.period_s, "must be in (0, 0.1]")
+        _check(self.duration_s >= self.period_s, "run.duration_s", self.duration_s,
+               f"must be at least one period ({self.period_s:g} s)")
         _check(self.substeps >= 1, "run.substeps", self.substeps, "must be >= 1")
         ok = bool(self.run_id) and all(c.isalnum() or c in "-_" for c in self.run_id)
         _check(ok, "run.run_id", self.run_id, "must be non-empty letters, digits, '-' or '_'")
@@ -229,9 +230,10 @@ def _build(cls: Any, data: Any, prefix: str) -> Any:
     if not isinstance(data, dict):
         raise ConfigError(f"{prefix.rstrip('.') or 'scenario'} = {data!r}: expected a table")
     known = {f.name: f for f in fields(cls)}
-    for key in data:
+    for key, value in data.items():
         if key not in known:
-            raise ConfigError(f"{prefix}{key}: unknown setting (known: {', '.join(known)})")
+            raise ConfigError(f"{prefix}{key} = {value!r}: unknown setting "
+                              f"(known: {', '.join(known)})")
     hints = typing.get_type_hints(cls)
     kwargs = {}
     for name in data:

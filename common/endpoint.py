@@ -23,6 +23,7 @@ Wire = tuple[str, bytes]                   # (key, payload)
 class Node(Protocol):
     name: str
     subscriptions: tuple[str, ...]
+    publications: tuple[str, ...]
 
     def start(self) -> list[Out]: ...
 
@@ -35,7 +36,7 @@ class Endpoint:
         self.ledger = Ledger()
 
     def start(self) -> list[Wire]:
-        return self._send(self.node.start())
+        return self.outgoing(self.node.start())
 
     def deliver(self, key: str, payload: bytes) -> list[Wire]:
         """Hand one payload that arrived on `key` to the node; return what it sends back."""
@@ -52,9 +53,10 @@ class Endpoint:
             log.debug("%s rejected a payload on %s: %s", self.node.name, key, exc)
             return []
         self.ledger.count_received(link, joint, len(payload))
-        return self._send(outs)
+        return self.outgoing(outs)
 
-    def _send(self, outs: list[Out]) -> list[Wire]:
+    def outgoing(self, outs: list[Out]) -> list[Wire]:
+        """Encode and count what the node sends."""
         wires = []
         for link, joint, msg in outs:
             payload = self.codec.encode(msg)

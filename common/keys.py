@@ -42,6 +42,12 @@ class Keys:
         """(link, joint) of a control key of this run, or None for any other key."""
         return self._route.get(key)
 
+    def keys_of(self, link: str) -> list[str]:
+        """Every key `link` uses: one per joint on the gated links."""
+        if link in GATED:
+            return list(self.sample if link == SAMPLE else self.command)
+        return [self.key(link, None)]
+
     def subscription(self, link: str) -> str:
         """The key expression that subscribes to every key of `link`."""
         if link in GATED:

@@ -19,7 +19,8 @@ OBSERVER_FROM_S = 5.0
 
 
 def build(sc: Scenario, trace: dict[str, np.ndarray], ledgers: dict[str, dict[str, Any]],
-          wall_time_s: float, transport: str) -> dict[str, Any]:
+          wall_time_s: float, transport: str, extra: dict[str, Any] | None = None
+          ) -> dict[str, Any]:
     n, samples = sc.arm.n_joints, len(trace["t"])
     t, e_p = trace["t"], np.abs(trace["e_p"])
     h = sc.run.period_s
@@ -37,6 +38,7 @@ def build(sc: Scenario, trace: dict[str, np.ndarray], ledgers: dict[str, dict[st
     late = t >= OBSERVER_FROM_S
     w_err = np.abs(trace["w"] - trace["w_hat"])
     return {
+        **(extra or {}),
         "scenario": {"run_id": sc.run.run_id, "duration_s": sc.run.duration_s,
                      "period_s": h, "etc": sc.trigger.etc, "transport": transport},
         "samples": [samples] * n,
@@ -132,4 +134,16 @@ def format_table(r: dict[str, Any]) -> str:
                      f"{lk['saved_messages_pct']:>8.2f}%{lk['sent_bytes']:>13d}"
                      f"{lk['baseline_bytes']:>12d}{lk['saved_bytes_pct']:>8.2f}%"
                      f"{sum(lk['rejected'].values()):>10d}")
+    rt = r.get("realtime")
+    if rt:
+        lines += ["", f"realtime: {rt['deadline_misses']} deadline misses in {rt['samples']} "
+                      f"samples ({rt['deadline_miss_pct']:.3f} %), {rt['late_estimates']} late "
+                      "estimates"]
+        for j, p in enumerate(rt["command_rtt_us"]):
+            if p["count"]:
+                lines.append(f"  joint {j + 1} sample->command round trip [us]: p50 "
+                             f"{p['p50']:.0f}, p99 {p['p99']:.0f}, max {p['max']:.0f} "
+                             f"({p['count']} samples)")
+    if r.get("missing_counters"):
+        lines.append(f"counters missing from: {', '.join(r['missing_counters'])}")
     return "\n".join(lines)

@@ -85,11 +85,11 @@ class Codec:
             raise SchemaError("malformed", f"not msgpack ({type(exc).__name__})") from None
         if type(d) is not dict:
             raise SchemaError("malformed", f"expected a map, got {type(d).__name__}")
-        if d.get("v") != VERSION:
+        if type(d.get("v")) is not int or d["v"] != VERSION:
             raise SchemaError("version", f"v = {d.get('v')!r}, expected {VERSION}")
         if d.get("kind") != KIND[link]:
             raise SchemaError("kind", f"kind = {d.get('kind')!r} on the {link} link")
-        if d.get("run") != self.run:
+        if type(d.get("run")) is not int or d["run"] != self.run:
             raise SchemaError("run", f"run = {d.get('run')!r}, expected {self.run}")
         keys = d.keys()
         expected = _FIELDS[link]
@@ -149,3 +149,21 @@ def _bool(d: dict, name: str) -> bool:
     if type(v) is not bool:
         raise SchemaError("type", f"{name} = {v!r}: expected true or false")
     return v
+
+
+def encode_stats(node: str, ledger: dict[str, Any], extra: dict[str, Any]) -> bytes:
+    """A node's counters, as served on its stats key."""
+    return msgpack.packb({"v": VERSION, "node": node, "ledger": ledger, "extra": extra})
+
+
+def decode_stats(payload: bytes) -> dict[str, Any]:
+    try:
+        d = msgpack.unpackb(payload, raw=False)
+    except Exception as exc:  # any byte string may arrive: never let it escape
+        raise SchemaError("malformed", f"stats are not msgpack ({type(exc).__name__})") from None
+    if type(d) is not dict or d.get("v") != VERSION or set(d) != {"v", "node", "ledger", "extra"}:
+        raise SchemaError("fields", "stats need v, node, ledger and extra")
+    ledger = d["ledger"]
+    if type(ledger) is not dict or set(ledger) != {"sent", "received", "rejected"}:
+        raise SchemaError("fields", "a ledger needs sent, received and rejected")
+    return d

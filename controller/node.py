@@ -17,6 +17,7 @@ from common.messages import Command, Message, Rejected, Sample
 class ControllerNode:
     name: str = "controller"
     subscriptions: tuple[str, ...] = (SAMPLE,)
+    publications: tuple[str, ...] = (COMMAND,)
 
     def __init__(self, sc: Scenario):
         n = sc.arm.n_joints

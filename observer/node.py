@@ -13,6 +13,7 @@ from observer.fxo import FixedTimeObserver, ObserverGains
 class ObserverNode:
     name: str = "observer"
     subscriptions: tuple[str, ...] = (MEASUREMENT,)
+    publications: tuple[str, ...] = (ESTIMATE,)
 
     def __init__(self, sc: Scenario):
         o = sc.observer

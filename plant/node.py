@@ -1,8 +1,11 @@
 """The plant node: the arm, its sensor and its servo, and the time master of lockstep.
 
-At sample k it publishes the measurement and the event samples of k; once the estimate of k and
-an answer to every sample of k have arrived it applies the commands, computes tau (36), records
-the sample, integrates to k+1 and starts again. It never waits on a joint that had no event.
+At sample k it publishes the measurement and the event samples of k; in lockstep, once the
+estimate of k and an answer to every sample of k have arrived it applies the commands, computes
+tau (36), records the sample, integrates to k+1 and starts again. It never waits on a joint that
+had no event. On a wall clock the driver calls `tick()` instead, when the time has come: a
+missing estimate is then replaced by the last one (and counted late), and commands apply when
+they arrive.
 """
 
 from __future__ import annotations
@@ -22,8 +25,9 @@ from plant.trace import Trace
 class PlantNode:
     name: str = "plant"
     subscriptions: tuple[str, ...] = (ESTIMATE, COMMAND)
+    publications: tuple[str, ...] = (MEASUREMENT, SAMPLE)
 
-    def __init__(self, sc: Scenario):
+    def __init__(self, sc: Scenario, lockstep: bool = True):
         n, d = sc.arm.n_joints, sc.disturbance
         model = build.arm_model(sc)
         self.traj = build.trajectory(sc)
@@ -39,9 +43,12 @@ class PlantNode:
         self.q, self.qd = sc.initial.q, sc.initial.qd
         self.tau_prev = (0.0,) * n                # no torque before t = 0
         self._seq = [0] * n
+        self.lockstep = lockstep
         self._w_hat: tuple[float, ...] | None = None
-        self._awaiting: set[int] = set()
+        self._w_hat_last = (0.0,) * n
+        self._outstanding = [0] * n                # samples sent and not yet answered, per joint
         self._commands: list[Command] = []
+        self.late_estimates = 0
 
     @property
     def done(self) -> bool:
@@ -61,29 +68,52 @@ class PlantNode:
             if p or v:
                 outs.append((SAMPLE, j, Sample(k, self._seq[j], j, t, self.q[j], self.qd[j], p, v)))
                 self._seq[j] += 1
-                self._awaiting.add(j)
+                self._outstanding[j] += 1
         return outs
+
+    @property
+    def ready(self) -> bool:
+        """The estimate of this sample and an answer to every sample sent have arrived."""
+        return self._w_hat is not None and not any(self._outstanding)
 
     def handle(self, link: str, msg: Message) -> list[Out]:
         if type(msg) is Estimate:
             if msg.k != self.k or self._w_hat is not None:
-                raise Rejected("stale", f"estimate k = {msg.k} at sample {self.k}")
+                late = msg.k < self.k and not self.lockstep
+                raise Rejected("late" if late else "stale",
+                               f"estimate k = {msg.k} at sample {self.k}")
             self._w_hat = msg.w_hat
         else:
             assert type(msg) is Command
-            if msg.k != self.k or msg.joint not in self._awaiting:
-                raise Rejected("stale", f"command k = {msg.k} joint {msg.joint} at sample {self.k}")
-            self._awaiting.discard(msg.joint)
+            j = msg.joint
+            if self._outstanding[j] == 0 or msg.k > self.k or (self.lockstep and msg.k != self.k):
+                raise Rejected("stale", f"command k = {msg.k} joint {j} at sample {self.k}")
+            self._outstanding[j] -= 1
             self._commands.append(msg)
-        if self._w_hat is None or self._awaiting or self.done:
-            return []
+        if self.lockstep and self.ready and not self.done:
+            return self._advance()
+        return []
+
+    def waiting_for(self) -> str:
+        """What the lockstep is waiting on, for error messages."""
+        parts = ["the estimate"] if self._w_hat is None else []
+        joints = [j for j, c in enumerate(self._outstanding) if c]
+        if joints:
+            parts.append(f"commands of joints {joints}")
+        return " and ".join(parts) or "nothing"
+
+    def tick(self) -> list[Out]:
+        """Advance now, with what has arrived (the wall-clock driver)."""
+        if self._w_hat is None:
+            self.late_estimates += 1
+            self._w_hat = self._w_hat_last
         return self._advance()
 
     def _advance(self) -> list[Out]:
         """Apply the commands of k, compute tau (36), record, integrate to k+1."""
         assert self._w_hat is not None
         t = self.k * self.h
-        for c in sorted(self._commands, key=lambda c: c.joint):  # arrival order must not matter
+        for c in sorted(self._commands, key=lambda c: (c.joint, c.seq)):  # not arrival order
             self.actuator.apply(c.joint, c.phi_p, c.u_nu)
         self._commands.clear()
         tau = self.actuator.torque(t, self.q, self.qd, self._w_hat)
@@ -92,6 +122,6 @@ class PlantNode:
                           tuple(v for _, v in self._fired))
         self.q, self.qd = self.arm.step(t, self.q, self.qd, tau, self.h, self.substeps)
         self.tau_prev = tau
-        self._w_hat = None
+        self._w_hat_last, self._w_hat = self._w_hat, None
         self.k += 1
         return [] if self.done else self._sample()

@@ -1,0 +1,127 @@
+"""`etc-cosim run` on Zenoh: a router and the three roles as child processes of one command.
+
+The plant child prints the report and writes --json/--trace; this parent only starts, watches
+and stops processes. Children get their own process group, so Ctrl-C reaches the parent alone
+and becomes an orderly shutdown: SIGTERM to the plant, which still gathers and writes what it
+has and ends the run, after which the other roles leave by themselves.
+"""
+
+from __future__ import annotations
+
+import select
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any
+
+ROLES = ("observer", "controller", "plant")
+
+
+@dataclass
+class Child:
+    role: str
+    proc: subprocess.Popen
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _spawn(role: str, args: list[str], **kw: Any) -> Child:
+    cmd = [sys.executable, "-m", "common.cli", role, *args]
+    return Child(role, subprocess.Popen(cmd, start_new_session=True, **kw))
+
+
+def _start_router(endpoint: str, timeout_s: float) -> Child:
+    router = _spawn("router", ["--listen", endpoint], stdout=subprocess.PIPE, text=True)
+    assert router.proc.stdout is not None
+    ready, _, _ = select.select([router.proc.stdout], [], [], timeout_s)
+    line = router.proc.stdout.readline() if ready else ""
+    if not line.startswith("router ready"):
+        _stop_all([router], 2.0)
+        raise RuntimeError(f"the router did not come up on {endpoint} within {timeout_s:g} s")
+    return router
+
+
+def _stop_all(children: list[Child], grace_s: float) -> None:
+    for c in children:
+        if c.proc.poll() is None:
+            c.proc.send_signal(signal.SIGTERM)
+    deadline = time.monotonic() + grace_s
+    for c in children:
+        try:
+            c.proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            c.proc.kill()
+            c.proc.wait()
+
+
+def launch(role_args: list[str], plant_args: list[str], connect: str | None,
+           run_timeout_s: float) -> int:
+    """Start (a router and) the roles, wait for the plant, stop everything; the plant's code."""
+    interrupted = []
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        interrupted.append(signum)
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    infra: list[Child] = []
+    roles: list[Child] = []
+    try:
+        if connect is None:
+            connect = f"tcp/127.0.0.1:{free_port()}"
+            infra.append(_start_router(connect, timeout_s=30.0))
+        net = ["--connect", connect, "--listen", "tcp/127.0.0.1:0"]
+        for role in ROLES:
+            roles.append(_spawn(role, [*role_args, *net, *(plant_args if role == "plant" else [])]))
+        return _watch(roles, run_timeout_s, interrupted)
+    finally:
+        _stop_all(roles, grace_s=10.0)
+        _stop_all(infra, grace_s=5.0)
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def _watch(roles: list[Child], run_timeout_s: float, interrupted: list[int]) -> int:
+    plant = roles[-1]
+    deadline = time.monotonic() + run_timeout_s
+    asked_to_stop = False
+    while plant.proc.poll() is None:
+        for c in roles[:-1]:
+            code = c.proc.poll()
+            if code not in (None, 0):
+                print(f"etc-cosim run: the {c.role} failed (exit code {code}); stopping the run",
+                      file=sys.stderr)
+                _stop_all([plant], grace_s=15.0)
+                return 1
+        if (interrupted or time.monotonic() > deadline) and not asked_to_stop:
+            if not interrupted:
+                print(f"etc-cosim run: no result after {run_timeout_s:g} s; stopping the run",
+                      file=sys.stderr)
+            plant.proc.send_signal(signal.SIGTERM)   # the plant still writes what it has
+            asked_to_stop = True
+            deadline = time.monotonic() + 15.0
+        elif asked_to_stop and time.monotonic() > deadline:
+            plant.proc.kill()
+        time.sleep(0.02)
+    for c in roles[:-1]:   # they leave when the plant ends the run
+        try:
+            c.proc.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            print(f"etc-cosim run: the {c.role} did not leave after the run", file=sys.stderr)
+            return 1
+        if c.proc.returncode != 0:
+            print(f"etc-cosim run: the {c.role} exited with code {c.proc.returncode}",
+                  file=sys.stderr)
+            return 1
+    code = plant.proc.returncode
+    if code != 0:
+        print(f"etc-cosim run: the plant exited with code {code}", file=sys.stderr)
+    elif interrupted or asked_to_stop:
+        return 1
+    return code

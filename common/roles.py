@@ -1,0 +1,274 @@
+"""The role processes: one node each on Zenoh. They own the clock, the CPU and the signals.
+
+The plant is the time master. In lockstep it waits for its peers' liveliness, runs every sample
+as soon as its answers are in, then gathers every node's counters, ends the run and reports.
+Observer and controller are purely reactive and leave when the plant ends the run or vanishes.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import statistics
+import sys
+import time
+from collections import deque
+from dataclasses import dataclass
+from typing import Any
+
+from common import report
+from common.config import Scenario
+from common.endpoint import Endpoint, Node
+from common.keys import Keys
+from common.schema import Codec, SchemaError, decode_stats, encode_stats
+from common.transport import (
+    DATA,
+    END,
+    GONE,
+    QUERY,
+    Fabric,
+    NetConfig,
+    TransportError,
+    open_session,
+    run_router,
+)
+from controller.node import ControllerNode
+from observer.node import ObserverNode
+from plant.node import PlantNode
+
+log = logging.getLogger(__name__)
+PEERS = ("observer", "controller")
+
+
+@dataclass(frozen=True)
+class RoleOptions:
+    net: NetConfig
+    clock: str = "lockstep"            # or "realtime"
+    timeout_s: float = 10.0            # lockstep: longest silence before the run is declared hung
+    startup_timeout_s: float = 60.0    # how long to wait for the other roles to appear
+    apply_at: float = 0.8              # realtime: the servo runs at t_k + apply_at h at the latest
+    pin_cpu: int | None = 0            # one core for all roles: cheaper wake-ups (README)
+
+
+class _Stop:
+    """SIGINT and SIGTERM become a flag the loop checks (Python as PID 1 ignores SIGTERM)."""
+
+    def __init__(self) -> None:
+        self.flag = False
+        self.fabric: Fabric | None = None
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._handle)
+
+    def _handle(self, signum: int, _frame: Any) -> None:
+        self.flag = True
+        if self.fabric is not None:
+            self.fabric.wake()
+
+
+def _pin(cpu: int | None) -> None:
+    if cpu is not None and hasattr(os, "sched_setaffinity"):
+        try:
+            os.sched_setaffinity(0, {cpu})
+        except OSError as exc:
+            log.warning("cannot pin to CPU %s: %s", cpu, exc)
+
+
+def _attach(fabric: Fabric, ep: Endpoint, node: Node, keys: Keys) -> None:
+    fabric.subscribe(keys.subscription(link) for link in node.subscriptions)
+    fabric.publish(key for link in node.publications for key in keys.keys_of(link))
+    fabric.serve_stats()
+
+
+def _stats(ep: Endpoint, extra: dict[str, Any] | None = None) -> bytes:
+    return encode_stats(ep.node.name, ep.ledger.to_dict(), extra or {})
+
+
+def serve_responder(sc: Scenario, role: str, opts: RoleOptions) -> int:
+    """Run the observer or the controller until the plant ends the run or disappears."""
+    _pin(opts.pin_cpu)
+    stop = _Stop()
+    n = sc.arm.n_joints
+    keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
+    node: Node = ObserverNode(sc) if role == "observer" else ControllerNode(sc)
+    ep = Endpoint(node, codec, keys)
+    with open_session(opts.net) as session:
+        fabric = stop.fabric = Fabric(session, keys, role)
+        _attach(fabric, ep, node, keys)
+        fabric.announce(opts.startup_timeout_s)
+        log.info("%s live on %s", role, keys.root)
+        code = 0
+        while not stop.flag:
+            item = fabric.next(None)
+            assert item is not None
+            tag, key, value = item
+            if tag == DATA:
+                fabric.send(ep.deliver(key, value))
+            elif tag == QUERY:
+                fabric.reply(value, _stats(ep))
+            elif tag == END:
+                break
+            else:
+                fabric.track(item)
+                if tag == GONE and key == "plant":
+                    print(f"etc-cosim {role}: the plant left {keys.root} without ending the run",
+                          file=sys.stderr)
+                    code = 3
+                    break
+        fabric.close()
+    return code
+
+
+@dataclass
+class PlantResult:
+    report: dict[str, Any] | None
+    trace: dict[str, Any]
+    error: str | None
+
+
+def serve_plant(sc: Scenario, opts: RoleOptions) -> PlantResult:
+    """Run the plant as time master; return the report of whatever was completed."""
+    _pin(opts.pin_cpu)
+    stop = _Stop()
+    n = sc.arm.n_joints
+    keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
+    plant = PlantNode(sc, lockstep=opts.clock == "lockstep")
+    ep = Endpoint(plant, codec, keys)
+    error: str | None = None
+    extra: dict[str, Any] = {}
+    wall = 0.0
+    with open_session(opts.net) as session:
+        fabric = stop.fabric = Fabric(session, keys, "plant")
+        _attach(fabric, ep, plant, keys)
+        loop = _Loop(fabric, ep, plant, keys, stop)
+        try:
+            fabric.wait_alive(set(PEERS), opts.startup_timeout_s, loop.control)
+            fabric.announce(opts.startup_timeout_s)
+            t0 = time.perf_counter()
+            if opts.clock == "lockstep":
+                loop.lockstep(opts.timeout_s)
+            else:
+                extra["realtime"] = loop.realtime(sc.run.period_s, opts.apply_at)
+            wall = time.perf_counter() - t0
+            if stop.flag and not plant.done:
+                error = f"interrupted at sample {plant.k} of {plant.samples}"
+        except TransportError as exc:
+            error = str(exc)
+        gathered = fabric.gather(PEERS, timeout_s=5.0)
+        fabric.put(keys.sync("end"), b"")
+        fabric.wait_gone(set(PEERS), timeout_s=5.0)   # so that none mistakes our exit for a crash
+        fabric.close()
+    ledgers = {"plant": ep.ledger.to_dict()}
+    for name, payload in gathered.items():
+        try:
+            ledgers[name] = decode_stats(payload)["ledger"]
+        except SchemaError as exc:
+            log.warning("stats of %s rejected: %s", name, exc)
+    missing = [p for p in PEERS if p not in ledgers]
+    if missing:
+        extra["missing_counters"] = missing
+    trace = plant.trace.arrays()
+    rep = None
+    if len(plant.trace):
+        rep = report.build(sc, trace, ledgers, wall, "zenoh", extra)
+    return PlantResult(rep, trace, error)
+
+
+class _Loop:
+    """The plant's two drivers over one inbox."""
+
+    def __init__(self, fabric: Fabric, ep: Endpoint, plant: PlantNode, keys: Keys, stop: _Stop):
+        self.fabric, self.ep, self.plant, self.keys, self.stop = fabric, ep, plant, keys, stop
+
+    def control(self, item: tuple[int, str, Any]) -> None:
+        """Everything that is not control-link data."""
+        tag, key, value = item
+        self.fabric.track(item)
+        if tag == QUERY:
+            self.fabric.reply(value, _stats(self.ep))
+        elif tag == GONE and key in PEERS:
+            raise TransportError(f"the {key} left at sample {self.plant.k}")
+        elif tag == END:
+            log.warning("another plant ended run %s", self.keys.run_id)
+
+    def lockstep(self, timeout_s: float) -> None:
+        fabric, ep, plant = self.fabric, self.ep, self.plant
+        fabric.send(ep.start())
+        while not plant.done and not self.stop.flag:
+            item = fabric.next(timeout_s)
+            if item is None:
+                raise TransportError(f"no answer for {timeout_s:g} s at sample {plant.k}: "
+                                     f"waiting for {plant.waiting_for()}")
+            if item[0] == DATA:
+                fabric.send(ep.deliver(item[1], item[2]))
+            else:
+                self.control(item)
+
+    def realtime(self, h: float, apply_at: float) -> dict[str, Any]:
+        """Pace samples at h on the wall clock; count what arrives too late."""
+        fabric, ep, plant, keys = self.fabric, self.ep, self.plant, self.keys
+        n = len(keys.sample)
+        sample_joint = {k: j for j, k in enumerate(keys.sample)}
+        command_joint = {k: j for j, k in enumerate(keys.command)}
+        sent_at: list[deque[float]] = [deque() for _ in range(n)]
+        rtt: list[list[float]] = [[] for _ in range(n)]
+        misses = 0
+        clock = time.perf_counter
+
+        def send(wires: list[tuple[str, bytes]]) -> None:
+            now = clock()
+            for key, _ in wires:
+                j = sample_joint.get(key)
+                if j is not None:
+                    sent_at[j].append(now)
+            fabric.send(wires)
+
+        def serve(until: float, early_exit: bool) -> None:
+            while not (early_exit and plant.ready) and not self.stop.flag:
+                remaining = until - clock()
+                if remaining <= 0:
+                    return
+                item = fabric.next(remaining)
+                if item is None:
+                    return
+                if item[0] == DATA:
+                    j = command_joint.get(item[1])
+                    if j is not None and sent_at[j]:
+                        rtt[j].append(clock() - sent_at[j].popleft())
+                    fabric.send(ep.deliver(item[1], item[2]))
+                else:
+                    self.control(item)
+
+        t0 = clock()
+        send(ep.start())
+        k = 0
+        while not plant.done and not self.stop.flag:
+            serve(t0 + (k + apply_at) * h, early_exit=True)
+            outs = ep.outgoing(plant.tick())
+            k += 1
+            if clock() > t0 + k * h:
+                misses += 1
+            serve(t0 + k * h, early_exit=False)
+            send(outs)
+        return {"samples": k, "deadline_misses": misses,
+                "deadline_miss_pct": 100.0 * misses / k if k else 0.0,
+                "late_estimates": plant.late_estimates,
+                "command_rtt_us": [_percentiles(r) for r in rtt]}
+
+
+def _percentiles(values: list[float]) -> dict[str, float | None]:
+    if not values:
+        return {"p50": None, "p99": None, "max": None, "count": 0}
+    us = sorted(v * 1e6 for v in values)
+    p99 = us[min(len(us) - 1, int(0.99 * len(us)))]
+    return {"p50": statistics.median(us), "p99": p99, "max": us[-1], "count": len(us)}
+
+
+def serve_router(net: NetConfig) -> int:
+    stop = _Stop()
+
+    def ready() -> None:
+        print(f"router ready on {', '.join(net.listen)}", flush=True)
+
+    run_router(net, lambda: stop.flag, ready)
+    return 0

@@ -1,0 +1,210 @@
+"""The Zenoh transport: the only module that imports zenoh.
+
+Each process runs one node through a Fabric: subscribers that only hand samples to the node's
+thread (an unbounded queue, so nothing is dropped and no Zenoh thread ever waits on the node),
+reliable publishers with congestion control BLOCK on every key the node sends on (DROP loses
+messages in loopback bursts), a liveliness token, a queryable serving the node's counters, and
+the end-of-run signal.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import queue
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+import zenoh
+
+from common.keys import Keys
+
+log = logging.getLogger(__name__)
+
+# What the node's thread takes from its inbox: (tag, key, value)
+DATA, QUERY, END, ALIVE, GONE, WAKE = range(6)
+
+
+class TransportError(RuntimeError):
+    """A peer is missing, silent or gone, or the session cannot be opened."""
+
+
+@dataclass(frozen=True)
+class NetConfig:
+    mode: str = "peer"                     # "peer", "client" or "router"
+    listen: tuple[str, ...] = ()
+    connect: tuple[str, ...] = ()
+    multicast_scouting: bool = False
+    lowlatency: bool = False
+    extra: dict[str, Any] = field(default_factory=dict)   # any other zenoh config path -> value
+
+
+def zenoh_config(net: NetConfig) -> zenoh.Config:
+    """Map our settings onto zenoh's configuration, one `insert_json5` per setting."""
+    conf = zenoh.Config()
+    settings: dict[str, Any] = {
+        "mode": net.mode,
+        "scouting/multicast/enabled": net.multicast_scouting,
+        **net.extra,
+    }
+    if net.listen:
+        settings["listen/endpoints"] = list(net.listen)
+    if net.connect:
+        settings["connect/endpoints"] = list(net.connect)
+    if net.lowlatency:
+        settings["transport/unicast/lowlatency"] = True
+        settings["transport/unicast/qos/enabled"] = False
+    for path, value in settings.items():
+        try:
+            conf.insert_json5(path, json.dumps(value))
+        except zenoh.ZError as exc:
+            raise TransportError(f"zenoh setting {path} = {value!r}: {exc}") from exc
+    return conf
+
+
+def open_session(net: NetConfig) -> zenoh.Session:
+    zenoh.init_log_from_env_or("error")
+    try:
+        return zenoh.open(zenoh_config(net))
+    except zenoh.ZError as exc:
+        raise TransportError(f"cannot open a zenoh session ({net.mode}, listen {list(net.listen)}, "
+                             f"connect {list(net.connect)}): {exc}") from exc
+
+
+class Fabric:
+    """One process's view of a run on Zenoh."""
+
+    def __init__(self, session: zenoh.Session, keys: Keys, name: str):
+        self.session, self.keys, self.name = session, keys, name
+        self.inbox: queue.SimpleQueue[tuple[int, str, Any]] = queue.SimpleQueue()
+        self._entities: list[Any] = []          # keep every declared entity alive
+        self._pubs: dict[str, zenoh.Publisher] = {}
+        self.alive: set[str] = set()
+        put = self.inbox.put
+
+        def on_alive(s: zenoh.Sample) -> None:
+            node = str(s.key_expr).rsplit("/", 1)[-1]
+            put((GONE if s.kind == zenoh.SampleKind.DELETE else ALIVE, node, None))
+
+        def on_end(s: zenoh.Sample) -> None:
+            put((END, str(s.key_expr), s.payload.to_bytes()))
+
+        live = session.liveliness()
+        self._entities.append(live.declare_subscriber(keys.alive("*"), on_alive, history=True))
+        self._entities.append(session.declare_subscriber(keys.sync("end"), on_end))
+
+    # -- declarations ---------------------------------------------------------------------
+
+    def subscribe(self, key_exprs: Iterable[str]) -> None:
+        put = self.inbox.put
+
+        def on_data(s: zenoh.Sample) -> None:
+            put((DATA, str(s.key_expr), s.payload.to_bytes()))
+
+        for ke in key_exprs:
+            self._entities.append(self.session.declare_subscriber(ke, on_data))
+
+    def publish(self, keys: Iterable[str], express: bool = True) -> None:
+        for key in keys:
+            self._pubs[key] = self.session.declare_publisher(
+                key, congestion_control=zenoh.CongestionControl.BLOCK,
+                reliability=zenoh.Reliability.RELIABLE, express=express)
+
+    def serve_stats(self) -> None:
+        put = self.inbox.put
+        self._entities.append(self.session.declare_queryable(
+            self.keys.stats(self.name), lambda q: put((QUERY, "", q))))
+
+    def announce(self, timeout_s: float) -> None:
+        """Wait until every publisher has a subscriber, then declare this node alive."""
+        deadline = time.monotonic() + timeout_s
+        for key, pub in self._pubs.items():
+            while not pub.matching_status:
+                if time.monotonic() > deadline:
+                    raise TransportError(f"{self.name}: nobody subscribes to {key} after "
+                                         f"{timeout_s:g} s")
+                time.sleep(0.001)
+        self._entities.append(self.session.liveliness().declare_token(self.keys.alive(self.name)))
+
+    # -- traffic ---------------------------------------------------------------------------
+
+    def send(self, wires: list[tuple[str, bytes]]) -> None:
+        for key, payload in wires:
+            self._pubs[key].put(payload)
+
+    def put(self, key: str, payload: bytes) -> None:
+        self.session.put(key, payload, congestion_control=zenoh.CongestionControl.BLOCK)
+
+    def wake(self) -> None:
+        """Make a blocked `next` return (from a signal handler)."""
+        self.inbox.put((WAKE, "", None))
+
+    def next(self, timeout_s: float | None) -> tuple[int, str, Any] | None:
+        try:
+            return self.inbox.get(timeout=timeout_s)
+        except queue.Empty:
+            return None
+
+    @staticmethod
+    def reply(query: zenoh.Query, payload: bytes) -> None:
+        query.reply(query.key_expr, payload)
+        query.drop()   # finalises the query now, not whenever Python frees it
+
+    def wait_alive(self, names: set[str], timeout_s: float,
+                   on_other: Callable[[tuple[int, str, Any]], None]) -> None:
+        """Block until every node in `names` holds its liveliness token."""
+        deadline = time.monotonic() + timeout_s
+        while not names <= self.alive:
+            item = self.next(max(0.0, deadline - time.monotonic()))
+            if item is None:
+                missing = ", ".join(sorted(names - self.alive))
+                raise TransportError(f"{self.name}: no sign of {missing} after {timeout_s:g} s "
+                                     f"on {self.keys.root}")
+            self.track(item)
+            on_other(item)
+
+    def wait_gone(self, names: set[str], timeout_s: float) -> None:
+        """Give the named nodes up to `timeout_s` to drop their tokens; other items are dropped."""
+        deadline = time.monotonic() + timeout_s
+        while names & self.alive:
+            item = self.next(deadline - time.monotonic())
+            if item is None:
+                return
+            self.track(item)
+
+    def track(self, item: tuple[int, str, Any]) -> None:
+        tag, node, _ = item
+        if tag == ALIVE:
+            self.alive.add(node)
+        elif tag == GONE:
+            self.alive.discard(node)
+
+    def gather(self, names: Iterable[str], timeout_s: float) -> dict[str, bytes]:
+        """Ask each named node for its counters; missing answers are simply absent."""
+        out = {}
+        for name in names:
+            for reply in self.session.get(self.keys.stats(name), timeout=timeout_s):
+                if reply.ok is not None:
+                    out[name] = reply.ok.payload.to_bytes()
+        return out
+
+    def close(self) -> None:
+        for e in reversed(self._entities):
+            with contextlib.suppress(zenoh.ZError):
+                e.undeclare()
+        for p in self._pubs.values():
+            p.undeclare()
+        self._entities.clear()
+        self._pubs.clear()
+
+
+def run_router(net: NetConfig, stop: Callable[[], bool], ready: Callable[[], None]) -> None:
+    """A Python session in router mode; returns when `stop()` says so."""
+    with open_session(NetConfig("router", net.listen, net.connect, net.multicast_scouting,
+                                net.lowlatency, net.extra)):
+        ready()
+        while not stop():
+            time.sleep(0.05)

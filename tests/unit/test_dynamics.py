@@ -1,0 +1,191 @@
+"""The true arm (3)-(4) and its fixed-step RK4 integrator, against physics and a reference
+solver."""
+
+import functools
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
+
+from common import build, config
+from common.arm import LinkParams, PlanarChain, matvec
+from plant.disturbance import Disturbance
+from plant.dynamics import TrueArm
+
+SC = config.load()
+H = SC.run.period_s                       # 1 ms
+TWO = build.arm_model(SC)
+CHAIN3 = PlanarChain(LinkParams(m=(1.0, 0.7, 0.4), l=(0.4, 0.3, 0.25), r=(0.2, 0.12, 0.1),
+                                I=(0.02, 0.01, 0.005), g=9.81))
+
+
+def paper_disturbance():
+    d = SC.disturbance
+    return Disturbance(d.c_ratio, d.g_ratio, d.force, d.force_omega, d.force_gain)
+
+
+def test_default_scenario_disturbance_is_the_papers():
+    assert paper_disturbance().__dict__ == Disturbance(0.2, 0.2, "products", (0.5, 0.8),
+                                                       1.0).__dict__
+
+
+# --- the disturbance of (4) ------------------------------------------------------------------
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(0.0, 100.0))
+def test_force_readings_products_differences_and_none(t):
+    p = Disturbance(0.2, 0.2, "products", (0.5, 0.8), 1.0).f(t)
+    assert p == pytest.approx((math.sin(0.5 * t) * math.cos(0.8 * t),
+                               math.cos(0.8 * t) * math.cos(0.5 * t)), abs=1e-15)
+    d = Disturbance(0.2, 0.2, "differences", (0.5, 0.8), 2.0).f(t)
+    assert d == pytest.approx((2.0 * (math.sin(0.5 * t) - math.cos(0.8 * t)),
+                               2.0 * (math.cos(0.8 * t) - math.cos(0.5 * t))), abs=1e-14)
+    assert Disturbance(0.2, 0.2, "none", (0.5, 0.8), 1.0).f(t) == (0.0, 0.0)
+
+
+def test_unknown_force_form_raises_value_error():
+    with pytest.raises(ValueError, match=r"disturbance\.force"):
+        Disturbance(0.2, 0.2, "sums", (0.5, 0.8), 1.0)
+
+
+angle = st.floats(-math.pi, math.pi)
+rate = st.floats(-3.0, 3.0)
+torque = st.floats(-20.0, 20.0)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.tuples(angle, angle), st.tuples(rate, rate), st.tuples(torque, torque),
+       st.floats(0.0, 50.0))
+def test_accel_solves_the_true_plant_of_eq_1(q, qd, tau, t):
+    """M q'' + (C + dC) q' + (G + dG) + J^T f = tau with dC = 0.2 C, dG = 0.2 G; w is (4)."""
+    dist = paper_disturbance()
+    qdd, w = TrueArm(TWO, dist).accel(t, q, qd, tau)
+    M, Cqd, G = (np.asarray(a) for a in TWO.terms(q, qd))
+    JTf = np.asarray(TWO.jacobian(q)).T @ np.asarray(dist.f(t))
+    lhs = M @ np.asarray(qdd) + 1.2 * Cqd + 1.2 * G + JTf
+    assert np.allclose(lhs, tau, rtol=1e-11, atol=1e-11)
+    assert np.allclose(w, -0.2 * Cqd - 0.2 * G - JTf, rtol=1e-12, atol=1e-12)
+
+
+def test_accel_without_disturbance_has_zero_w():
+    qdd, w = TrueArm(CHAIN3, None).accel(0.0, (0.1, 0.2, 0.3), (0.5, -0.5, 1.0), (1.0, 2.0, 3.0))
+    assert w == (0.0, 0.0, 0.0)
+    assert len(qdd) == 3
+
+
+# --- energy of the unforced, undisturbed arm -------------------------------------------------
+
+def energy(model, q, qd):
+    M = model.terms(q, qd)[0]
+    return 0.5 * float(np.dot(qd, matvec(M, qd))), model.potential(q)
+
+
+@pytest.mark.parametrize(("model", "q0", "qd0"), [
+    (TWO, (0.3, -0.4), (2.0, -1.5)),
+    (CHAIN3, (0.3, -0.4, 0.5), (1.5, -1.0, 2.0)),
+], ids=["two_link", "chain3"])
+def test_unforced_undisturbed_arm_conserves_energy_to_1e_6_over_5_s(model, q0, qd0):
+    """E = 1/2 qd^T M qd + P(q) stays within 1e-6 of the initial kinetic energy (RK4, h = 1 ms)."""
+    arm = TrueArm(model, None)
+    zero = (0.0,) * model.n
+    K0, P0 = energy(model, q0, qd0)
+    assert K0 > 0.4                            # a real swing, not a rest state
+    E0 = K0 + P0
+    q, qd = q0, qd0
+    worst, K_min, K_max = 0.0, K0, K0
+    for k in range(round(5.0 / H)):
+        q, qd = arm.step(k * H, q, qd, zero, H, 1)
+        if k % 10 == 9:
+            K, P = energy(model, q, qd)
+            worst = max(worst, abs(K + P - E0))
+            K_min, K_max = min(K_min, K), max(K_max, K)
+    assert K_max - K_min > 0.1 * K0           # energy really moved between K and P
+    assert worst <= 1e-6 * K0, worst / K0
+
+
+def test_energy_is_not_conserved_with_the_disturbance():
+    """Control for the test above: the same start under the paper's disturbance drifts."""
+    arm = TrueArm(TWO, paper_disturbance())
+    q, qd = (0.3, -0.4), (2.0, -1.5)
+    E0 = sum(energy(TWO, q, qd))
+    for k in range(1000):
+        q, qd = arm.step(k * H, q, qd, (0.0, 0.0), H, 1)
+    assert abs(sum(energy(TWO, q, qd)) - E0) > 1e-3
+
+
+# --- fixed-step RK4 against a tight reference solver -----------------------------------------
+
+def held_torque(t):
+    """A smooth torque profile, sampled and held: tau_k = tau(t_k) over [t_k, t_k + h)."""
+    return (2.0 + 3.0 * math.sin(2.0 * t), -1.5 * math.cos(3.0 * t))
+
+
+Q0, QD0 = (0.1, 0.1), (0.0, 0.0)
+SAMPLES = round(1.0 / H)
+
+
+@functools.cache
+def reference_q():
+    """q at every sample by DOP853 (rtol = atol = 1e-12), restarted at every sample.
+
+    The plant holds tau constant over each sample period (zero-order hold), so the ODE it solves
+    has a right-hand side that jumps at every t_k. Integrating solve_ivp one interval at a time
+    with the same held torque makes both solvers integrate exactly the same, piecewise smooth
+    ODE; a single solve_ivp call over a continuous tau(t) would be a different ODE, and its
+    O(h) difference would swamp the integration error we want to measure.
+    """
+    arm = TrueArm(TWO, paper_disturbance())
+    y = np.array(Q0 + QD0)
+    out = [y[:2].copy()]
+    for k in range(SAMPLES):
+        t, tau = k * H, held_torque(k * H)
+
+        def f(t, y, tau=tau):
+            qdd, _ = arm.accel(t, (y[0], y[1]), (y[2], y[3]), tau)
+            return [y[2], y[3], qdd[0], qdd[1]]
+
+        sol = solve_ivp(f, (t, t + H), y, method="DOP853", rtol=1e-12, atol=1e-12)
+        assert sol.success
+        y = sol.y[:, -1]
+        out.append(y[:2].copy())
+    return np.array(out)
+
+
+@functools.cache
+def rk4_error(substeps):
+    arm = TrueArm(TWO, paper_disturbance())
+    q, qd = Q0, QD0
+    out = [q]
+    for k in range(SAMPLES):
+        q, qd = arm.step(k * H, q, qd, held_torque(k * H), H, substeps)
+        out.append(q)
+    return np.abs(np.array(out) - reference_q()).max()
+
+
+def test_reference_motion_is_a_large_forced_motion():
+    """The comparison below is over a real swing, not a few microradians."""
+    ref = reference_q()
+    assert np.abs(ref - ref[0]).max() > 0.3
+
+
+def test_rk4_plant_agrees_with_dop853_to_1e_8_rad_over_1_s_of_disturbed_motion():
+    assert rk4_error(SC.run.substeps) <= 1e-8
+
+
+def test_rk4_error_shrinks_like_h_to_the_fourth():
+    """Halving the step (2 substeps) cuts the error by about 2^4 = 16."""
+    e1, e2 = rk4_error(1), rk4_error(2)
+    assert e2 < e1
+    assert 10.0 < e1 / e2 < 24.0, (e1, e2)
+
+
+def test_substeps_equal_repeated_single_steps_exactly():
+    arm = TrueArm(TWO, paper_disturbance())
+    tau = (1.0, -0.5)
+    q2, qd2 = arm.step(0.3, (0.2, 0.4), (0.5, -1.0), tau, H, 2)
+    qa, qda = arm.step(0.3, (0.2, 0.4), (0.5, -1.0), tau, H / 2, 1)
+    qb, qdb = arm.step(0.3 + H / 2, qa, qda, tau, H / 2, 1)
+    assert (q2, qd2) == (qb, qdb)

@@ -1,0 +1,84 @@
+"""The shipped scenario files load, and each variant differs from the paper only where it says."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from common import config
+
+SCENARIOS = Path(__file__).parents[2] / "scenarios"
+FILES = sorted(SCENARIOS.glob("*.toml"))
+
+# What each variant changes relative to the paper's scenario (besides run.run_id).
+CLAIMS: dict[str, dict[str, Any]] = {
+    "paper.toml": {},
+    "paper-no-etc.toml": {"trigger.etc": False},
+    "paper-rho-0.01.toml": {"trigger.rho_p": (0.01, 0.01), "trigger.rho_nu": (0.01, 0.01)},
+    "paper-q0-neg-pos.toml": {"initial.q": (-0.1, 0.1)},
+    "paper-q0-pos-neg.toml": {"initial.q": (0.1, -0.1)},
+}
+
+
+def _flat(s: config.Scenario) -> dict[str, Any]:
+    return {f"{section}.{key}": value
+            for section, table in s.to_dict().items() for key, value in table.items()}
+
+
+def _tuples(x: Any) -> Any:
+    return tuple(_tuples(v) for v in x) if isinstance(x, list | tuple) else x
+
+
+def test_the_scenario_directory_is_found_and_populated():
+    assert SCENARIOS.is_dir()
+    assert (SCENARIOS / "paper.toml") in FILES
+    assert len(FILES) >= 2
+
+
+@pytest.mark.parametrize("path", FILES, ids=lambda p: p.name)
+def test_every_scenario_loads(path):
+    s = config.load(path)
+    assert isinstance(s, config.Scenario)
+    assert s.arm.n_joints == len(s.initial.q)
+
+
+def test_every_scenario_file_has_a_stated_claim():
+    assert sorted(p.name for p in FILES) == sorted(CLAIMS)
+
+
+def test_paper_toml_is_the_builtin_default():
+    assert config.load(SCENARIOS / "paper.toml") == config.load()
+
+
+@pytest.mark.parametrize("name", sorted(CLAIMS))
+def test_a_variant_differs_from_the_paper_only_where_it_claims(name):
+    paper = _flat(config.load(SCENARIOS / "paper.toml"))
+    variant = _flat(config.load(SCENARIOS / name))
+    changed = {k: _tuples(v) for k, v in variant.items()
+               if k != "run.run_id" and _tuples(v) != _tuples(paper[k])}
+    assert changed == CLAIMS[name]
+    assert variant.keys() == paper.keys()
+
+
+@pytest.mark.parametrize("name", sorted(set(CLAIMS) - {"paper.toml"}))
+def test_a_variant_equals_the_paper_with_its_overrides(name):
+    claim = CLAIMS[name]
+    variant = config.load(SCENARIOS / name)
+    overrides = [f"{k}={_toml(v)}" for k, v in claim.items()]
+    overrides.append(f'run.run_id="{variant.run.run_id}"')
+    assert variant == config.load(SCENARIOS / "paper.toml", overrides)
+
+
+def test_run_ids_are_distinct_so_runs_cannot_cross_talk():
+    ids = [config.load(p).run.run_id for p in FILES]
+    assert len(set(ids)) == len(ids), ids
+
+
+def _toml(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, tuple):
+        return "[" + ", ".join(_toml(x) for x in v) + "]"
+    return repr(v)
