@@ -1,0 +1,60 @@
+"""Helpers for tests on real processes and real Zenoh sessions over loopback (free ports only)."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from common.launch import free_port
+
+CLI = [sys.executable, "-m", "common.cli"]
+
+
+class Router:
+    def __init__(self) -> None:
+        self.endpoint = f"tcp/127.0.0.1:{free_port()}"
+        self.proc = subprocess.Popen([*CLI, "router", "--listen", self.endpoint],
+                                     stdout=subprocess.PIPE, text=True)
+        assert self.proc.stdout is not None
+        line = self.proc.stdout.readline()
+        assert line.startswith("router ready"), line
+
+    def stop(self) -> None:
+        self.proc.send_signal(signal.SIGTERM)
+        self.proc.wait(timeout=10)
+
+
+def cli(*args: str, timeout: float = 300, check: bool = True) -> subprocess.CompletedProcess:
+    res = subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=timeout)
+    if check and res.returncode != 0:
+        raise AssertionError(f"etc-cosim {' '.join(args)} exited {res.returncode}:\n"
+                             f"{res.stdout}\n{res.stderr}")
+    return res
+
+
+def load_run(tmp: Path, name: str) -> tuple[dict, dict[str, np.ndarray]]:
+    rep = json.loads((tmp / f"{name}.json").read_text())
+    with np.load(tmp / f"{name}.npz") as data:
+        trace = {k: data[k] for k in data.files}
+    return rep, trace
+
+
+def assert_bitwise_equal(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> None:
+    """Every column, every float, to the bit."""
+    assert a.keys() == b.keys()
+    for key in a:
+        x, y = np.ascontiguousarray(a[key]), np.ascontiguousarray(b[key])
+        assert x.shape == y.shape and x.dtype == y.dtype, key
+        assert x.tobytes() == y.tobytes(), f"{key} differs at {np.argwhere(x != y)[:3].tolist()}"
+
+
+def counters(rep: dict) -> dict:
+    """The report's counts (everything but timings)."""
+    return {"samples": rep["samples"], "triggers": rep["triggers"],
+            "links": {name: {k: v for k, v in link.items()}
+                      for name, link in rep["links"].items()}}

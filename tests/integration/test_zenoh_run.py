@@ -1,0 +1,204 @@
+"""The Zenoh co-simulation equals the reference run bit for bit, and counts what it sends."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import threading
+import time
+from collections import Counter
+
+import pytest
+import zenoh
+from helpers import CLI, Router, assert_bitwise_equal, cli, counters, load_run
+
+from common import config
+from common.run import run_memory
+from common.transport import NetConfig, open_session
+
+VARIANTS = {
+    "paper": [],
+    "no_etc": ["--set", "trigger.etc=false"],
+    "rho_0.01": ["--set", "trigger.rho_p=[0.01, 0.01]", "--set", "trigger.rho_nu=[0.01, 0.01]"],
+}
+
+
+def _compare_with_memory(tmp_path, name: str, args: list[str], duration_s: float) -> None:
+    sets = [args[i + 1] for i in range(0, len(args), 2)] + [f"run.duration_s={duration_s}"]
+    mem = run_memory(config.load(None, sets))
+    cli("run", *args, "--set", f"run.duration_s={duration_s}", "--quiet",
+        "--json", str(tmp_path / f"{name}.json"), "--trace", str(tmp_path / f"{name}.npz"))
+    rep, trace = load_run(tmp_path, name)
+    assert rep["scenario"]["transport"] == "zenoh"
+    assert_bitwise_equal(mem.trace, trace)
+    assert counters(rep) == counters(mem.report)
+
+
+@pytest.mark.parametrize("name", list(VARIANTS))
+def test_zenoh_lockstep_equals_the_memory_run_bit_for_bit(tmp_path, name):
+    _compare_with_memory(tmp_path, name, VARIANTS[name], 3.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(VARIANTS))
+def test_full_40_s_zenoh_lockstep_equals_the_memory_run_bit_for_bit(tmp_path, name):
+    _compare_with_memory(tmp_path, name, VARIANTS[name], 40.0)
+
+
+class Eavesdropper:
+    """Our own Zenoh session on etc/<run>/link/**, counting messages and bytes per key."""
+
+    def __init__(self, router: Router, run_id: str):
+        self.session = open_session(NetConfig("client", (), (router.endpoint,)))
+        self.counts: Counter[str] = Counter()
+        self.bytes: Counter[str] = Counter()
+        self._lock = threading.Lock()
+        self.sub = self.session.declare_subscriber(f"etc/{run_id}/link/**", self._on)
+
+    def _on(self, s: zenoh.Sample) -> None:
+        with self._lock:
+            key = str(s.key_expr)
+            self.counts[key] += 1
+            self.bytes[key] += len(s.payload.to_bytes())
+
+    def close(self) -> None:
+        self.sub.undeclare()
+        self.session.close()
+
+
+@pytest.mark.parametrize("etc", [True, False])
+def test_an_independent_subscriber_recounts_every_gated_message(tmp_path, router, etc):
+    run_id = f"count-{'etc' if etc else 'periodic'}"
+    ear = Eavesdropper(router, run_id)
+    try:
+        cli("run", "--connect", router.endpoint, "--run-id", run_id, "--set",
+            f"trigger.etc={'true' if etc else 'false'}", "--set", "run.duration_s=1.5", "--quiet",
+            "--json", str(tmp_path / "r.json"), "--trace", str(tmp_path / "r.npz"))
+        rep, trace = load_run(tmp_path, "r")
+        deadline = time.monotonic() + 5
+        total = sum(p["sent_messages"] for lk in ("sample", "command")
+                    for p in rep["links"][lk]["per_joint"])
+        while sum(ear.counts.values()) < total and time.monotonic() < deadline:
+            time.sleep(0.01)
+    finally:
+        ear.close()
+    events = (trace["etm_p"] | trace["etm_nu"]).sum(axis=0).tolist()
+    for link in ("sample", "command"):
+        per = rep["links"][link]["per_joint"]
+        heard = [ear.counts[f"etc/{run_id}/link/{link}/{j}"] for j in range(2)]
+        heard_bytes = [ear.bytes[f"etc/{run_id}/link/{link}/{j}"] for j in range(2)]
+        assert heard == [p["sent_messages"] for p in per] == events
+        assert heard_bytes == [p["sent_bytes"] for p in per]
+        if not etc:
+            assert heard == [1500, 1500]   # one per joint per sample period
+
+
+def test_two_runs_on_one_router_at_once_each_equal_their_solo_runs(tmp_path, router):
+    runs = {"iso-a": [], "iso-b": ["--set", "trigger.etc=false"]}
+    procs = {
+        rid: subprocess.Popen([*CLI, "run", "--connect", router.endpoint, "--run-id", rid, *args,
+                               "--set", "run.duration_s=2", "--quiet",
+                               "--json", str(tmp_path / f"{rid}.json"),
+                               "--trace", str(tmp_path / f"{rid}.npz")],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        for rid, args in runs.items()}
+    for rid, p in procs.items():
+        out, err = p.communicate(timeout=300)
+        assert p.returncode == 0, (rid, out, err)
+    for rid, args in runs.items():
+        sets = [args[i + 1] for i in range(0, len(args), 2)] + ["run.duration_s=2"]
+        mem = run_memory(config.load(None, sets))
+        rep, trace = load_run(tmp_path, rid)
+        assert_bitwise_equal(mem.trace, trace)
+        assert counters(rep) == counters(mem.report)
+
+
+def test_realtime_run_paces_on_the_wall_clock_and_reports_its_misses(tmp_path):
+    t0 = time.monotonic()
+    cli("run", "--clock", "realtime", "--set", "run.duration_s=2", "--quiet",
+        "--json", str(tmp_path / "rt.json"), "--trace", str(tmp_path / "rt.npz"))
+    rep, trace = load_run(tmp_path, "rt")
+    rt = rep["realtime"]
+    assert rt["samples"] == 2000 and len(trace["t"]) == 2000
+    assert rep["wall_time_s"] >= 2.0 - 1e-3             # paced, not as fast as possible
+    assert time.monotonic() - t0 >= 2.0
+    assert 0 <= rt["deadline_misses"] <= rt["samples"]
+    assert rt["late_estimates"] == rep["links"]["estimate"]["rejected"].get("late", 0)
+    for j, p in enumerate(rt["command_rtt_us"]):
+        assert p["count"] == rep["links"]["command"]["per_joint"][j]["received_messages"]
+        assert 0 < p["p50"] <= p["p99"] <= p["max"]
+    assert max(rep["tracking"]["abs_e_p_final"]) < 0.02   # still tracking after 2 s
+
+
+def _role(name: str, router: Router, *args: str) -> subprocess.Popen:
+    return subprocess.Popen([*CLI, name, "--connect", router.endpoint, *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_roles_started_by_hand_run_and_report_like_run(tmp_path, router):
+    common = ("--run-id", "by-hand", "--set", "run.duration_s=1")
+    plant = _role("plant", router, *common, "--json", str(tmp_path / "h.json"),
+                  "--trace", str(tmp_path / "h.npz"))   # first: it waits for the others
+    time.sleep(0.5)
+    observer = _role("observer", router, *common)
+    controller = _role("controller", router, *common)
+    out, err = plant.communicate(timeout=120)
+    assert plant.returncode == 0, err
+    assert "ETM-p events" in out
+    for p in (observer, controller):
+        p.wait(timeout=20)                   # they leave by themselves when the run ends
+        assert p.returncode == 0
+    _, trace = load_run(tmp_path, "h")
+    assert_bitwise_equal(run_memory(config.load(None, ["run.duration_s=1"])).trace, trace)
+
+
+def test_a_dying_controller_ends_the_run_with_a_clear_error_and_partial_report(tmp_path, router):
+    common = ("--run-id", "dies", "--set", "run.duration_s=40")
+    observer = _role("observer", router, *common)
+    controller = _role("controller", router, *common)
+    plant = _role("plant", router, *common, "--json", str(tmp_path / "d.json"), "--quiet")
+    _wait_for_token(router, "dies", "plant")
+    time.sleep(0.3)
+    controller.send_signal(signal.SIGKILL)
+    _, err = plant.communicate(timeout=60)
+    assert plant.returncode == 1
+    assert "controller left at sample" in err
+    observer.wait(timeout=20)
+    controller.wait(timeout=5)
+    rep = json.loads((tmp_path / "d.json").read_text())
+    assert 0 < rep["samples"][0] < 40_000
+
+
+def test_sigterm_to_run_stops_every_role_and_still_writes_the_report(tmp_path, router):
+    run = subprocess.Popen([*CLI, "run", "--connect", router.endpoint, "--run-id", "term",
+                            "--set", "run.duration_s=40", "--quiet",
+                            "--json", str(tmp_path / "t.json")],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _wait_for_token(router, "term", "plant")
+    time.sleep(0.3)
+    run.send_signal(signal.SIGTERM)
+    _, err = run.communicate(timeout=60)
+    assert run.returncode == 1, err
+    rep = json.loads((tmp_path / "t.json").read_text())
+    assert 0 < rep["samples"][0] < 40_000
+    assert _tokens(router, "term") == set()   # every role has left
+
+
+def _tokens(router: Router, run_id: str) -> set[str]:
+    with open_session(NetConfig("client", (), (router.endpoint,))) as s:
+        replies = s.liveliness().get(f"etc/{run_id}/alive/*", timeout=2.0)
+        return {str(r.ok.key_expr).rsplit("/", 1)[-1] for r in replies if r.ok is not None}
+
+
+def _wait_for_token(router: Router, run_id: str, node: str, timeout_s: float = 60) -> None:
+    deadline = time.monotonic() + timeout_s
+    while node not in _tokens(router, run_id):
+        assert time.monotonic() < deadline, f"no {node} token on {run_id}"
+        time.sleep(0.05)
+
+
+def test_run_fails_clearly_when_a_role_cannot_start(tmp_path):
+    res = cli("run", "--set", "run.duration_s=1", "--set", "arm.model=chain", "--set",
+              "arm.m=[1.0, 1.0, 1.0]", check=False, timeout=60)
+    assert res.returncode == 2 and "arm.l" in res.stderr
