@@ -70,7 +70,8 @@ def _parser() -> argparse.ArgumentParser:
     _clock_args(r)
     r.add_argument("--connect", help="use the router at this endpoint instead of starting one")
     r.add_argument("--lowlatency", action="store_true",
-                   help="zenoh's low-latency unicast transport (QoS off) on every role")
+                   help="zenoh's low-latency unicast transport (QoS off) on every process: "
+                        "faster, but every session of the fabric must agree (see README)")
     r.add_argument("--run-timeout-s", type=float,
                    help="stop the run after this long (default 120 s + 5 x the duration)")
 
@@ -78,6 +79,8 @@ def _parser() -> argparse.ArgumentParser:
     ro.add_argument("--listen", action="append", default=[], metavar="ENDPOINT", required=True)
     ro.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
                     help="another router to link to (repeatable)")
+    ro.add_argument("--lowlatency", action="store_true",
+                    help="zenoh's low-latency unicast transport (QoS off); all sessions must agree")
 
     for role in ROLE_NAMES:
         rp = sub.add_parser(role, help=f"run the {role} role against a zenoh fabric")
@@ -118,7 +121,8 @@ def _router(args: argparse.Namespace) -> int:
     from common.roles import serve_router
     from common.transport import NetConfig
 
-    return serve_router(NetConfig("router", tuple(args.listen), tuple(args.connect)))
+    return serve_router(NetConfig("router", tuple(args.listen), tuple(args.connect),
+                                  lowlatency=args.lowlatency))
 
 
 def _run(args: argparse.Namespace, sc: Scenario) -> int:
@@ -137,7 +141,7 @@ def _run(args: argparse.Namespace, sc: Scenario) -> int:
         role_args.insert(0, "-v")
     plant_args = _passthrough(args, ("json", "trace", "quiet"))
     timeout = args.run_timeout_s or 120.0 + 5.0 * sc.run.duration_s
-    return launch(role_args, plant_args, args.connect, timeout)
+    return launch(role_args, plant_args, args.connect, timeout, args.lowlatency)
 
 
 def _passthrough(args: argparse.Namespace, names: tuple[str, ...]) -> list[str]:

@@ -37,8 +37,9 @@ def _spawn(role: str, args: list[str], **kw: Any) -> Child:
     return Child(role, subprocess.Popen(cmd, start_new_session=True, **kw))
 
 
-def _start_router(endpoint: str, timeout_s: float) -> Child:
-    router = _spawn("router", ["--listen", endpoint], stdout=subprocess.PIPE, text=True)
+def _start_router(endpoint: str, timeout_s: float, lowlatency: bool) -> Child:
+    args = ["--listen", endpoint, *(["--lowlatency"] if lowlatency else [])]
+    router = _spawn("router", args, stdout=subprocess.PIPE, text=True)
     assert router.proc.stdout is not None
     ready, _, _ = select.select([router.proc.stdout], [], [], timeout_s)
     line = router.proc.stdout.readline() if ready else ""
@@ -62,7 +63,7 @@ def _stop_all(children: list[Child], grace_s: float) -> None:
 
 
 def launch(role_args: list[str], plant_args: list[str], connect: str | None,
-           run_timeout_s: float) -> int:
+           run_timeout_s: float, lowlatency: bool) -> int:
     """Start (a router and) the roles, wait for the plant, stop everything; the plant's code."""
     interrupted = []
 
@@ -75,7 +76,7 @@ def launch(role_args: list[str], plant_args: list[str], connect: str | None,
     try:
         if connect is None:
             connect = f"tcp/127.0.0.1:{free_port()}"
-            infra.append(_start_router(connect, timeout_s=30.0))
+            infra.append(_start_router(connect, timeout_s=30.0, lowlatency=lowlatency))
         net = ["--connect", connect, "--listen", "tcp/127.0.0.1:0"]
         for role in ROLES:
             roles.append(_spawn(role, [*role_args, *net, *(plant_args if role == "plant" else [])]))
