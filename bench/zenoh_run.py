@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import statistics
 import subprocess
 import sys
@@ -25,11 +26,15 @@ VARIANTS = {
 
 
 def run_once(args: list[str], duration_s: float) -> float:
+    """The plant's wall time, or NaN (printed, and left out of the median) if the run failed."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "r.json"
-        subprocess.run([sys.executable, "-m", "common.cli", "run", *args, "--set",
-                        f"run.duration_s={duration_s}", "--quiet", "--json", str(out)],
-                       check=True, timeout=600)
+        res = subprocess.run([sys.executable, "-m", "common.cli", "run", *args, "--set",
+                              f"run.duration_s={duration_s}", "--quiet", "--json", str(out)],
+                             timeout=600, capture_output=True, text=True)
+        if res.returncode != 0:
+            print(f"  run {' '.join(args)} failed: {res.stderr.strip().splitlines()[-1:]}")
+            return math.nan
         return float(json.loads(out.read_text())["wall_time_s"])
 
 
@@ -51,7 +56,12 @@ def main() -> None:
     mem = statistics.median(walls["memory"])
     print(f"\n{samples} samples, median of {a.runs}:")
     for k, w in walls.items():
-        med = statistics.median(w)
+        ok = [x for x in w if not math.isnan(x)]
+        if not ok:
+            print(f"  {k:20} every run failed")
+            continue
+        med = statistics.median(ok)
+        k = k if len(ok) == len(w) else f"{k} ({len(w) - len(ok)} failed)"
         ratio = "" if k == "memory" else f"  ratio to memory {med / mem:.2f}"
         print(f"  {k:20} {med:7.2f} s  {1e6 * med / samples:6.1f} us/sample{ratio}")
 

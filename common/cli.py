@@ -41,6 +41,8 @@ def _clock_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pin-cpu", type=int, default=0, help="the CPU to pin to (default 0)")
     p.add_argument("--timeout-s", type=float, default=10.0,
                    help="lockstep: the longest wait for an answer before the run fails")
+    p.add_argument("--apply-at", type=float, default=0.5, metavar="FRACTION",
+                   help="realtime: the servo runs at t_k + FRACTION h at the latest (default 0.5)")
 
 
 def _net_args(p: argparse.ArgumentParser, listen_default: list[str] | None) -> None:
@@ -134,7 +136,8 @@ def _run(args: argparse.Namespace, sc: Scenario) -> int:
         return 0
     from common.launch import launch
 
-    role_args = _passthrough(args, ("scenario", "overrides", "clock", "timeout_s", "lowlatency"))
+    role_args = _passthrough(args, ("scenario", "overrides", "clock", "timeout_s", "apply_at",
+                                    "lowlatency"))
     role_args += ["--run-id", sc.run.run_id]
     role_args += ["--no-pin"] if args.no_pin else ["--pin-cpu", str(args.pin_cpu)]
     if args.verbose:
@@ -168,7 +171,9 @@ def _role(args: argparse.Namespace, sc: Scenario) -> int:
 
     listen = args.listen or (["tcp/127.0.0.1:0"] if args.mode == "peer" else [])
     net = NetConfig(args.mode, tuple(listen), tuple(args.connect), lowlatency=args.lowlatency)
-    opts = RoleOptions(net, clock=args.clock, timeout_s=args.timeout_s,
+    if not 0.0 < args.apply_at < 1.0:
+        raise ConfigError(f"--apply-at = {args.apply_at!r}: must be in (0, 1)")
+    opts = RoleOptions(net, clock=args.clock, timeout_s=args.timeout_s, apply_at=args.apply_at,
                        startup_timeout_s=args.startup_timeout_s,
                        pin_cpu=None if args.no_pin else args.pin_cpu)
     try:

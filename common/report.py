@@ -137,8 +137,9 @@ def format_table(r: dict[str, Any]) -> str:
     rt = r.get("realtime")
     if rt:
         lines += ["", f"realtime: {rt['deadline_misses']} deadline misses in {rt['samples']} "
-                      f"samples ({rt['deadline_miss_pct']:.3f} %), {rt['late_estimates']} late "
-                      "estimates"]
+                      f"samples ({rt['deadline_miss_pct']:.3f} %); servo at t_k + "
+                      f"{rt['apply_at']:g} h at the latest: {rt['late_estimates']} late "
+                      f"estimates, {rt['late_commands']} commands applied a sample late"]
         for j, p in enumerate(rt["command_rtt_us"]):
             if p["count"]:
                 lines.append(f"  joint {j + 1} sample->command round trip [us]: p50 "

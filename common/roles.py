@@ -47,7 +47,7 @@ class RoleOptions:
     clock: str = "lockstep"            # or "realtime"
     timeout_s: float = 10.0            # lockstep: longest silence before the run is declared hung
     startup_timeout_s: float = 60.0    # how long to wait for the other roles to appear
-    apply_at: float = 0.8              # realtime: the servo runs at t_k + apply_at h at the latest
+    apply_at: float = 0.5              # realtime: the servo runs at t_k + apply_at h at the latest
     pin_cpu: int | None = 0            # one core for all roles: cheaper wake-ups (README)
 
 
@@ -252,7 +252,8 @@ class _Loop:
             send(outs)
         return {"samples": k, "deadline_misses": misses,
                 "deadline_miss_pct": 100.0 * misses / k if k else 0.0,
-                "late_estimates": plant.late_estimates,
+                "late_estimates": plant.late_estimates, "late_commands": plant.late_commands,
+                "apply_at": apply_at,
                 "command_rtt_us": [_percentiles(r) for r in rtt]}
 
 

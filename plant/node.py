@@ -49,6 +49,7 @@ class PlantNode:
         self._outstanding = [0] * n                # samples sent and not yet answered, per joint
         self._commands: list[Command] = []
         self.late_estimates = 0
+        self.late_commands = 0                     # applied at a later sample than their own
 
     @property
     def done(self) -> bool:
@@ -89,6 +90,7 @@ class PlantNode:
             if self._outstanding[j] == 0 or msg.k > self.k or (self.lockstep and msg.k != self.k):
                 raise Rejected("stale", f"command k = {msg.k} joint {j} at sample {self.k}")
             self._outstanding[j] -= 1
+            self.late_commands += msg.k < self.k
             self._commands.append(msg)
         if self.lockstep and self.ready and not self.done:
             return self._advance()
