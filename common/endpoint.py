@@ -52,6 +52,10 @@ class Endpoint:
             self.ledger.count_rejected(link, exc.reason)
             log.debug("%s rejected a payload on %s: %s", self.node.name, key, exc)
             return []
+        except ArithmeticError as exc:  # last line of defence: no payload may crash a node
+            self.ledger.count_rejected(link, "arithmetic")
+            log.warning("%s could not compute with a payload on %s: %s", self.node.name, key, exc)
+            return []
         self.ledger.count_received(link, joint, len(payload))
         return self.outgoing(outs)
 

@@ -18,6 +18,7 @@ from common.keys import COMMAND, ESTIMATE, MEASUREMENT, SAMPLE
 from common.messages import Command, Estimate, Measurement, Message, Sample
 
 VERSION = 1
+MAX_ABS = 1e9   # no angle, rate, torque or time of a sane run comes near; beyond it pow() overflows
 KIND = {MEASUREMENT: "meas", ESTIMATE: "est", SAMPLE: "smp", COMMAND: "cmd"}
 _FIELDS = {
     MEASUREMENT: frozenset({"v", "kind", "run", "k", "t", "q", "qd", "qdd", "tau"}),
@@ -125,6 +126,8 @@ class Codec:
                 raise SchemaError("type", f"{name} = {v!r}: expected floats")
             if not math.isfinite(x):
                 raise SchemaError("non_finite", f"{name} = {v!r}")
+            if abs(x) > MAX_ABS:
+                raise SchemaError("range", f"{name} = {v!r}: beyond +-{MAX_ABS:g}")
         return v
 
 
@@ -141,6 +144,8 @@ def _float(d: dict, name: str) -> float:
         raise SchemaError("type", f"{name} = {v!r}: expected a float")
     if not math.isfinite(v):
         raise SchemaError("non_finite", f"{name} = {v!r}")
+    if abs(v) > MAX_ABS:
+        raise SchemaError("range", f"{name} = {v!r}: beyond +-{MAX_ABS:g}")
     return v
 
 

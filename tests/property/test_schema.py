@@ -14,10 +14,10 @@ from hypothesis import strategies as st
 from common import schema
 from common.keys import COMMAND, ESTIMATE, LINKS, MEASUREMENT, SAMPLE
 from common.messages import Command, Estimate, Measurement, Sample
-from common.schema import Codec, SchemaError, run_tag
+from common.schema import MAX_ABS, Codec, SchemaError, run_tag
 
 REASONS = {"oversize", "malformed", "version", "kind", "run", "fields", "type", "non_finite",
-           "joint", "joint_count"}
+           "range", "joint", "joint_count"}
 LINK_OF = {Measurement: MEASUREMENT, Estimate: ESTIMATE, Sample: SAMPLE, Command: COMMAND}
 RUN = "run-a"
 N = 2
@@ -28,10 +28,9 @@ FAST = settings(max_examples=150, deadline=None,
 # -- strategies ----------------------------------------------------------------------------
 
 EDGE_FLOATS = [0.0, -0.0, 5e-324, -5e-324, 2.2250738585072009e-308, 2.2250738585072014e-308,
-               1e-310, -1e-310, 1.7976931348623157e308, -1.7976931348623157e308, 1e300, -1e300,
-               1.0, -1.0, 0.1, math.pi]
+               1e-310, -1e-310, MAX_ABS, -MAX_ABS, 1.0, -1.0, 0.1, math.pi]
 finite = st.one_of(st.sampled_from(EDGE_FLOATS),
-                   st.floats(allow_nan=False, allow_infinity=False),
+                   st.floats(min_value=-MAX_ABS, max_value=MAX_ABS),
                    st.floats(allow_nan=False, allow_infinity=False, allow_subnormal=True,
                              min_value=-1e-300, max_value=1e-300))
 index = st.integers(min_value=0, max_value=2**64 - 1)
@@ -492,3 +491,14 @@ def test_schema_error_is_a_value_error_naming_reason_and_field():
     d["t"] = "soon"
     with pytest.raises(ValueError, match=r"^type: .*t = 'soon'"):
         Codec(RUN, N).decode(MEASUREMENT, msgpack.packb(d))
+
+
+@pytest.mark.parametrize("value", [MAX_ABS * (1 + 1e-15), -1e300, 1.7976931348623157e308])
+def test_floats_beyond_the_plausible_range_are_rejected_as_range(value):
+    """Huge but finite numbers would overflow the laws' powers in the receiving node."""
+    codec = Codec(RUN, N)
+    for msg, link in [(Sample(1, 0, 0, 0.001, value, 0.0, True, False), SAMPLE),
+                      (Estimate(1, (value, 0.0)), ESTIMATE)]:
+        with pytest.raises(SchemaError) as err:
+            codec.decode(link, codec.encode(msg), 0 if link == SAMPLE else None)
+        assert err.value.reason == "range"
