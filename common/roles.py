@@ -154,7 +154,7 @@ def serve_plant(sc: Scenario, opts: RoleOptions) -> PlantResult:
                 error = f"interrupted at sample {plant.k} of {plant.samples}"
         except TransportError as exc:
             error = str(exc)
-        gathered = fabric.gather(PEERS, timeout_s=5.0)
+        gathered = fabric.gather([p for p in PEERS if p in fabric.alive], timeout_s=5.0)
         fabric.put(keys.sync("end"), b"")
         fabric.wait_gone(set(PEERS), timeout_s=5.0)   # so that none mistakes our exit for a crash
         fabric.close()
