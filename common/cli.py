@@ -84,6 +84,12 @@ def _parser() -> argparse.ArgumentParser:
     ro.add_argument("--lowlatency", action="store_true",
                     help="zenoh's low-latency unicast transport (QoS off); all sessions must agree")
 
+    pr = sub.add_parser("probe", help="exit 0 if a role of a run is live (container healthchecks)")
+    pr.add_argument("--role", choices=ROLE_NAMES, required=True)
+    pr.add_argument("--run-id", required=True)
+    pr.add_argument("--connect", action="append", default=[], metavar="ENDPOINT", required=True)
+    pr.add_argument("--timeout-s", type=float, default=2.0)
+
     for role in ROLE_NAMES:
         rp = sub.add_parser(role, help=f"run the {role} role against a zenoh fabric")
         _scenario_args(rp)
@@ -108,6 +114,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "router":
             return _router(args)
+        if args.command == "probe":
+            return _probe(args)
         sc = _load(args)
         if args.command == "run":
             return _run(args, sc)
@@ -125,6 +133,20 @@ def _router(args: argparse.Namespace) -> int:
 
     return serve_router(NetConfig("router", tuple(args.listen), tuple(args.connect),
                                   lowlatency=args.lowlatency))
+
+
+def _probe(args: argparse.Namespace) -> int:
+    from common.keys import Keys
+    from common.transport import NetConfig, TransportError, token_present
+
+    key = Keys(args.run_id, 0).alive(args.role)
+    try:
+        live = token_present(NetConfig("client", (), tuple(args.connect)), key, args.timeout_s)
+    except TransportError as exc:
+        print(f"etc-cosim probe: {exc}", file=sys.stderr)
+        return 1
+    print(f"{args.role} of {args.run_id}: {'live' if live else 'not live'}")
+    return 0 if live else 1
 
 
 def _run(args: argparse.Namespace, sc: Scenario) -> int:

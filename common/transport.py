@@ -201,6 +201,13 @@ class Fabric:
         self._pubs.clear()
 
 
+def token_present(net: NetConfig, key: str, timeout_s: float) -> bool:
+    """Whether a liveliness token on `key` is visible from a fresh session on this fabric."""
+    with open_session(net) as session:
+        replies = session.liveliness().get(key, timeout=timeout_s)
+        return any(r.ok is not None for r in replies)
+
+
 def run_router(net: NetConfig, stop: Callable[[], bool], ready: Callable[[], None]) -> None:
     """A Python session in router mode; returns when `stop()` says so."""
     with open_session(NetConfig("router", net.listen, net.connect, net.multicast_scouting,

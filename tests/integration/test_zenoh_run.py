@@ -202,3 +202,20 @@ def test_run_fails_clearly_when_a_role_cannot_start(tmp_path):
     res = cli("run", "--set", "run.duration_s=1", "--set", "arm.model=chain", "--set",
               "arm.m=[1.0, 1.0, 1.0]", check=False, timeout=60)
     assert res.returncode == 2 and "arm.l" in res.stderr
+
+
+def test_probe_reports_each_live_role_for_container_healthchecks(tmp_path, router):
+    run = subprocess.Popen([*CLI, "run", "--connect", router.endpoint, "--run-id", "probed",
+                            "--set", "run.duration_s=40", "--quiet"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_for_token(router, "probed", "plant")
+        for role in ("plant", "observer", "controller"):
+            res = cli("probe", "--role", role, "--run-id", "probed", "--connect", router.endpoint)
+            assert f"{role} of probed: live" in res.stdout
+        res = cli("probe", "--role", "plant", "--run-id", "elsewhere", "--connect",
+                  router.endpoint, check=False)
+        assert res.returncode == 1 and "not live" in res.stdout
+    finally:
+        run.send_signal(signal.SIGTERM)
+        run.communicate(timeout=60)

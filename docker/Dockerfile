@@ -1,0 +1,25 @@
+# One image for every role: etc-cosim {plant,observer,controller,router,run,probe} ...
+FROM python:3.11-slim
+
+ENV PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1
+
+WORKDIR /app
+COPY pyproject.toml README.md ./
+COPY common/ common/
+COPY plant/ plant/
+COPY observer/ observer/
+COPY controller/ controller/
+COPY scenarios/ scenarios/
+RUN pip install . \
+ && useradd --create-home --uid 10001 etc \
+ && mkdir -p /out \
+ && chown etc /out
+
+USER etc
+# The roles turn SIGTERM into an orderly stop that still writes the report (Python as PID 1
+# would otherwise ignore it).
+STOPSIGNAL SIGTERM
+ENTRYPOINT ["etc-cosim"]
+CMD ["run", "--transport", "memory"]

@@ -1,0 +1,61 @@
+# The paper's scenario in containers:
+#   docker compose -f docker/compose.yaml up --build --exit-code-from plant
+# The report lands in docker/out/report.json (and the trace in docker/out/trace.npz).
+name: etc-cosim
+
+x-role: &role
+  image: etc-cosim:latest
+  build:
+    context: ..
+    dockerfile: docker/Dockerfile
+  depends_on:
+    router:
+      condition: service_started
+  restart: "no"
+
+services:
+  router:
+    image: eclipse/zenoh:1.10.2        # zenohd of the same 1.10 line as eclipse-zenoh 1.10.x
+    command: ["--listen", "tcp/0.0.0.0:7447", "--no-multicast-scouting"]
+    ports:
+      - "7447:7447"
+
+  plant:                               # the robot: arm, sensor and servo
+    <<: *role
+    command: ["plant", "--scenario", "/app/scenarios/paper.toml", "--run-id", "docker",
+              "--mode", "client", "--connect", "tcp/router:7447", "--no-pin",
+              "--json", "/out/report.json", "--trace", "/out/trace.npz"]
+    volumes:
+      - ./out:/out
+    healthcheck:
+      test: ["CMD", "etc-cosim", "probe", "--role", "plant", "--run-id", "docker",
+             "--connect", "tcp/router:7447"]
+      interval: 5s
+      timeout: 4s
+      start_period: 30s
+
+  observer:                            # beside the plant: one robot, one network namespace
+    <<: *role
+    network_mode: "service:plant"
+    depends_on:
+      plant:
+        condition: service_started
+    command: ["observer", "--scenario", "/app/scenarios/paper.toml", "--run-id", "docker",
+              "--mode", "client", "--connect", "tcp/router:7447", "--no-pin"]
+    healthcheck:
+      test: ["CMD", "etc-cosim", "probe", "--role", "observer", "--run-id", "docker",
+             "--connect", "tcp/router:7447"]
+      interval: 5s
+      timeout: 4s
+      start_period: 30s
+
+  controller:                          # the remote side of both gated links
+    <<: *role
+    command: ["controller", "--scenario", "/app/scenarios/paper.toml", "--run-id", "docker",
+              "--mode", "client", "--connect", "tcp/router:7447", "--no-pin"]
+    healthcheck:
+      test: ["CMD", "etc-cosim", "probe", "--role", "controller", "--run-id", "docker",
+             "--connect", "tcp/router:7447"]
+      interval: 5s
+      timeout: 4s
+      start_period: 30s

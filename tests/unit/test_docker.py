@@ -1,0 +1,87 @@
+"""docker/ is tested statically (no Docker engine here): the files parse, every service runs a
+real etc-cosim subcommand with real flags, and keys, endpoints, paths and volumes agree."""
+
+from __future__ import annotations
+
+import re
+from importlib.metadata import version
+from pathlib import Path
+
+import pytest
+import yaml
+
+from common.cli import ROLE_NAMES, _parser
+
+ROOT = Path(__file__).parents[2]
+COMPOSE = yaml.safe_load((ROOT / "docker" / "compose.yaml").read_text())
+DOCKERFILE = (ROOT / "docker" / "Dockerfile").read_text()
+SERVICES = COMPOSE["services"]
+
+
+def _args(service: str) -> object:
+    return _parser().parse_args(SERVICES[service]["command"])
+
+
+def test_compose_has_a_router_and_every_role():
+    assert set(SERVICES) >= {"router", *ROLE_NAMES}
+
+
+def test_the_router_image_is_pinned_to_the_zenoh_line_we_install():
+    image = SERVICES["router"]["image"]
+    m = re.fullmatch(r"eclipse/zenoh:(\d+)\.(\d+)\.(\d+)", image)
+    assert m, image
+    assert list(m.groups()[:2]) == version("eclipse-zenoh").split(".")[:2]
+
+
+@pytest.mark.parametrize("role", ROLE_NAMES)
+def test_each_role_service_runs_that_subcommand_with_real_flags(role):
+    args = _args(role)                       # argparse exits on an unknown flag
+    assert args.command == role
+
+
+def test_roles_agree_on_run_id_scenario_and_router_endpoint():
+    listen = SERVICES["router"]["command"][SERVICES["router"]["command"].index("--listen") + 1]
+    port = listen.rsplit(":", 1)[1]
+    for role in ROLE_NAMES:
+        a = _args(role)
+        assert a.run_id == "docker"
+        assert a.connect == [f"tcp/router:{port}"]
+        assert a.mode == "client"            # containers reach each other through the router
+        assert a.scenario == Path("/app/scenarios/paper.toml")
+        assert (ROOT / "scenarios" / a.scenario.name).exists()
+        assert "COPY scenarios/ scenarios/" in DOCKERFILE and "WORKDIR /app" in DOCKERFILE
+
+
+def test_plant_and_observer_share_one_network_namespace_and_the_controller_has_its_own():
+    assert SERVICES["observer"]["network_mode"] == "service:plant"
+    assert "network_mode" not in SERVICES["controller"]
+    assert "network_mode" not in SERVICES["plant"]
+
+
+def test_the_report_and_trace_are_written_to_a_mounted_volume():
+    a = _args("plant")
+    mounts = [v.split(":")[1] for v in SERVICES["plant"]["volumes"]]
+    assert any(str(a.json).startswith(m + "/") for m in mounts)
+    assert any(str(a.trace).startswith(m + "/") for m in mounts)
+    assert "mkdir -p /out" in DOCKERFILE and "chown etc /out" in DOCKERFILE
+
+
+@pytest.mark.parametrize("role", ROLE_NAMES)
+def test_healthchecks_probe_that_roles_liveliness_token(role):
+    test = SERVICES[role]["healthcheck"]["test"]
+    assert test[:2] == ["CMD", "etc-cosim"]
+    a = _parser().parse_args(test[2:])
+    assert a.command == "probe" and a.role == role and a.run_id == _args(role).run_id
+    assert a.connect == _args(role).connect
+
+
+def test_dockerfile_installs_every_package_runs_as_non_root_with_etc_cosim_entrypoint():
+    assert re.search(r"^FROM python:3\.11-slim", DOCKERFILE, re.M)
+    for pkg in ("common", "plant", "observer", "controller"):
+        assert f"COPY {pkg}/ {pkg}/" in DOCKERFILE
+    assert re.search(r"^USER etc$", DOCKERFILE, re.M)
+    assert 'ENTRYPOINT ["etc-cosim"]' in DOCKERFILE
+    assert "STOPSIGNAL SIGTERM" in DOCKERFILE
+    cmd = re.search(r'^CMD \[(.*)\]$', DOCKERFILE, re.M)
+    assert cmd
+    _parser().parse_args([s.strip().strip('"') for s in cmd.group(1).split(",")])
