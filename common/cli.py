@@ -90,6 +90,13 @@ def _parser() -> argparse.ArgumentParser:
     pr.add_argument("--connect", action="append", default=[], metavar="ENDPOINT", required=True)
     pr.add_argument("--timeout-s", type=float, default=2.0)
 
+    wr = sub.add_parser("wire-report", help="run a command and print the bytes and packets it put "
+                                             "on the given interfaces")
+    wr.add_argument("--iface", action="append", required=True, metavar="NAME[@NETNS]",
+                    help="an interface, in a network namespace after @ (repeatable)")
+    wr.add_argument("--label", default="run", help="the row label")
+    wr.add_argument("cmd", nargs=argparse.REMAINDER, help="-- the command to measure")
+
     for role in ROLE_NAMES:
         rp = sub.add_parser(role, help=f"run the {role} role against a zenoh fabric")
         _scenario_args(rp)
@@ -116,6 +123,8 @@ def main(argv: list[str] | None = None) -> int:
             return _router(args)
         if args.command == "probe":
             return _probe(args)
+        if args.command == "wire-report":
+            return _wire_report(args)
         sc = _load(args)
         if args.command == "run":
             return _run(args, sc)
@@ -133,6 +142,24 @@ def _router(args: argparse.Namespace) -> int:
 
     return serve_router(NetConfig("router", tuple(args.listen), tuple(args.connect),
                                   lowlatency=args.lowlatency))
+
+
+def _wire_report(args: argparse.Namespace) -> int:
+    import subprocess
+
+    from common import wire
+
+    cmd = args.cmd[1:] if args.cmd[:1] == ["--"] else args.cmd
+    if not cmd:
+        print("etc-cosim wire-report: no command given (put it after --)", file=sys.stderr)
+        return 2
+    ifaces = [wire.Interface.parse(i) for i in args.iface]
+    before = [wire.read(i) for i in ifaces]
+    code = subprocess.run(cmd).returncode
+    rows = [(args.label, str(i), wire.delta(b, wire.read(i)))
+            for i, b in zip(ifaces, before, strict=True)]
+    print(wire.format_table(rows))
+    return code
 
 
 def _probe(args: argparse.Namespace) -> int:
