@@ -1,0 +1,44 @@
+"""Zenoh's router mesh as the distribution layer: a run whose roles sit on different routers."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+
+from helpers import CLI, assert_bitwise_equal, counters, load_run
+
+from common import config
+from common.launch import free_port
+from common.run import run_memory
+
+
+def _router(listen: str, *connect: str) -> subprocess.Popen:
+    args = [*CLI, "router", "--listen", listen, *(a for c in connect for a in ("--connect", c))]
+    p = subprocess.Popen(args, stdout=subprocess.PIPE, text=True)
+    assert p.stdout is not None and p.stdout.readline().startswith("router ready")
+    return p
+
+
+def test_a_run_across_two_linked_routers_equals_the_memory_run(tmp_path):
+    a, b = (f"tcp/127.0.0.1:{free_port()}" for _ in range(2))
+    routers = [_router(a), _router(b, a)]
+    try:
+        common = ["--run-id", "two-routers", "--set", "run.duration_s=2", "--mode", "client"]
+        robot = ["--connect", a]
+        remote = ["--connect", b]
+        observer = subprocess.Popen([*CLI, "observer", *common, *robot])
+        controller = subprocess.Popen([*CLI, "controller", *common, *remote])
+        plant = subprocess.run([*CLI, "plant", *common, *robot, "--quiet",
+                                "--json", str(tmp_path / "r.json"),
+                                "--trace", str(tmp_path / "r.npz")],
+                               capture_output=True, text=True, timeout=300)
+        assert plant.returncode == 0, plant.stderr
+        assert observer.wait(timeout=30) == 0 and controller.wait(timeout=30) == 0
+    finally:
+        for r in routers:
+            r.send_signal(signal.SIGTERM)
+            r.wait(timeout=10)
+    rep, trace = load_run(tmp_path, "r")
+    mem = run_memory(config.load(None, ["run.duration_s=2"]))
+    assert_bitwise_equal(mem.trace, trace)
+    assert counters(rep) == counters(mem.report)
