@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from common.arm import ArmModel, LinkParams, make_arm
 from common.config import Scenario
+from common.impair import LinkModel
+from common.keys import COMMAND, SAMPLE
 from common.laws import LawGains
 from common.trajectory import SumOfSines
 
@@ -26,3 +28,10 @@ def position_gains(sc: Scenario) -> LawGains:
 def velocity_gains(sc: Scenario) -> LawGains:
     c = sc.control
     return LawGains.from_paper((c.k5, c.k6, c.k7, c.k8), c.m, c.n)
+
+
+def impairments(sc: Scenario, links: tuple[str, ...]) -> dict[str, LinkModel]:
+    """The models of those of `links` that the scenario impairs."""
+    cfg = {SAMPLE: sc.impair.sample, COMMAND: sc.impair.command}
+    return {link: LinkModel(sc.impair.seed, link, cfg[link], sc.run.period_s)
+            for link in links if link in cfg and cfg[link].active}

@@ -12,7 +12,7 @@ import tomllib
 import typing
 from dataclasses import asdict, dataclass, field, fields, is_dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 
 class ConfigError(ValueError):
@@ -173,6 +173,44 @@ class TriggerConfig:
 
 
 @dataclass(frozen=True)
+class LinkImpairment:
+    """What the network does to one link, decided per message from (seed, link, joint, seq)."""
+
+    delay_ms: float = 0.0          # fixed latency
+    jitter_ms: float = 0.0         # plus a uniform draw in [0, jitter_ms]
+    loss: float = 0.0              # Bernoulli loss in the good state
+    burst_p: float = 0.0           # Gilbert-Elliott: P(good -> bad) per message
+    burst_r: float = 1.0           # Gilbert-Elliott: P(bad -> good) per message; bad loses all
+    duplicate: float = 0.0         # probability that a delivered message arrives twice
+
+    _relative_names: ClassVar[bool] = True    # its errors name fields without the link
+
+    def __post_init__(self) -> None:
+        for name in ("delay_ms", "jitter_ms"):
+            _check(getattr(self, name) >= 0, name, getattr(self, name), "must be >= 0")
+        for name in ("loss", "burst_p", "burst_r", "duplicate"):
+            v = getattr(self, name)
+            _check(0 <= v <= 1, name, v, "must be in [0, 1]")
+        _check(self.burst_p == 0 or self.burst_r > 0, "burst_r", self.burst_r,
+               "must be > 0 when burst_p > 0 (or the link never recovers)")
+
+    @property
+    def active(self) -> bool:
+        return self != LinkImpairment()
+
+
+@dataclass(frozen=True)
+class ImpairConfig:
+    seed: int = 0
+    sample: LinkImpairment = field(default_factory=LinkImpairment)
+    command: LinkImpairment = field(default_factory=LinkImpairment)
+
+    @property
+    def active(self) -> bool:
+        return self.sample.active or self.command.active
+
+
+@dataclass(frozen=True)
 class Scenario:
     run: RunConfig = field(default_factory=RunConfig)
     arm: ArmConfig = field(default_factory=ArmConfig)
@@ -182,6 +220,7 @@ class Scenario:
     observer: ObserverConfig = field(default_factory=ObserverConfig)
     control: ControlConfig = field(default_factory=ControlConfig)
     trigger: TriggerConfig = field(default_factory=TriggerConfig)
+    impair: ImpairConfig = field(default_factory=ImpairConfig)
 
     def __post_init__(self) -> None:
         n = self.arm.n_joints
@@ -206,24 +245,26 @@ def load(path: str | Path | None = None, overrides: list[str] | tuple[str, ...] 
         except (OSError, tomllib.TOMLDecodeError) as exc:
             raise ConfigError(f"scenario file {str(path)!r}: {exc}") from exc
     for item in overrides:
-        section, key, value = _parse_override(item)
-        data.setdefault(section, {})
-        if not isinstance(data[section], dict):
-            raise ConfigError(f"{section} = {data[section]!r}: expected a table")
-        data[section][key] = value
+        names, value = _parse_override(item)
+        table = data
+        for i, part in enumerate(names[:-1]):
+            table = table.setdefault(part, {})
+            if not isinstance(table, dict):
+                raise ConfigError(f"{'.'.join(names[:i + 1])} = {table!r}: expected a table")
+        table[names[-1]] = value
     return _build(Scenario, data, "")
 
 
-def _parse_override(item: str) -> tuple[str, str, Any]:
+def _parse_override(item: str) -> tuple[list[str], Any]:
     name, sep, text = item.partition("=")
-    section, dot, key = name.strip().partition(".")
-    if not sep or not dot or not section or not key:
+    path = [p.strip() for p in name.split(".")]
+    if not sep or len(path) < 2 or not all(path):
         raise ConfigError(f"--set {item!r}: expected section.key=value")
     try:
         value = tomllib.loads(f"v = {text.strip()}")["v"]
     except tomllib.TOMLDecodeError:
         value = text.strip()  # a bare word is a string: --set arm.model=chain
-    return section, key.strip(), value
+    return path, value
 
 
 def _build(cls: Any, data: Any, prefix: str) -> Any:
@@ -246,6 +287,10 @@ def _build(cls: Any, data: Any, prefix: str) -> Any:
         return cls(**kwargs)
     except TypeError as exc:
         raise ConfigError(f"{prefix.rstrip('.')}: {exc}") from exc
+    except ConfigError as exc:
+        if getattr(cls, "_relative_names", False):
+            raise ConfigError(f"{prefix}{exc}") from None
+        raise
 
 
 def _coerce(tp: Any, value: Any, name: str) -> Any:

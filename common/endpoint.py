@@ -6,9 +6,11 @@ node code, the wire bytes and the counters are the same whichever carries them.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 from typing import Protocol
 
+from common.impair import LinkModel
 from common.keys import Keys
 from common.ledger import Ledger
 from common.messages import Message, Rejected
@@ -29,10 +31,16 @@ class Node(Protocol):
 
     def handle(self, link: str, msg: Message) -> list[Out]: ...
 
+    def lost(self, link: str, msg: Message) -> list[Out]:
+        """An impairment dropped `msg` on its way here."""
+        ...
+
 
 class Endpoint:
-    def __init__(self, node: Node, codec: Codec, keys: Keys):
+    def __init__(self, node: Node, codec: Codec, keys: Keys,
+                 impair: dict[str, LinkModel] | None = None):
         self.node, self.codec, self.keys = node, codec, keys
+        self.impair = impair or {}    # the receiving end of these links applies their fate
         self.ledger = Ledger()
 
     def start(self) -> list[Wire]:
@@ -47,6 +55,9 @@ class Endpoint:
         link, joint = route
         try:
             msg = self.codec.decode(link, payload, joint)
+            model = self.impair.get(link)
+            if model is not None:
+                return self._impaired(model, link, msg, len(payload))
             outs = self.node.handle(link, msg)
         except (SchemaError, Rejected) as exc:
             self.ledger.count_rejected(link, exc.reason)
@@ -57,6 +68,19 @@ class Endpoint:
             log.warning("%s could not compute with a payload on %s: %s", self.node.name, key, exc)
             return []
         self.ledger.count_received(link, joint, len(payload))
+        return self.outgoing(outs)
+
+    def _impaired(self, model: LinkModel, link: str, msg: Message, nbytes: int) -> list[Wire]:
+        j, seq = msg.joint, msg.seq  # type: ignore[union-attr]  # gated links only
+        if model.lost(j, seq):
+            self.ledger.lost[(link, j)] += 1
+            return self.outgoing(self.node.lost(link, msg))
+        outs = self.node.handle(link, msg)
+        self.ledger.count_received(link, j, nbytes)
+        if model.copies(j, seq) == 2:
+            self.ledger.duplicated[(link, j)] += 1
+            with contextlib.suppress(Rejected):   # refusing the copy is what should happen
+                outs = outs + self.node.handle(link, msg)
         return self.outgoing(outs)
 
     def outgoing(self, outs: list[Out]) -> list[Wire]:

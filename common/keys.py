@@ -4,14 +4,17 @@
     etc/<run>/observer/estimate        observer -> plant        every sample
     etc/<run>/link/sample/<joint>      sensor -> controller     gated (ETM-p or ETM-nu)
     etc/<run>/link/command/<joint>     controller -> actuator   gated (answer to a sample)
-    etc/<run>/truth, stats/<node>, alive/<node>, sync/<...>     not control traffic
+    etc/<run>/sync/nocommand/<joint>   controller -> plant      lockstep: a sample was lost
+    etc/<run>/truth, stats/<node>, alive/<node>, sync/end     not control traffic
 """
 
 from __future__ import annotations
 
 MEASUREMENT, ESTIMATE, SAMPLE, COMMAND = "measurement", "estimate", "sample", "command"
+NOCOMMAND = "nocommand"                    # the lockstep's sync channel, per joint
 LINKS = (MEASUREMENT, ESTIMATE, SAMPLE, COMMAND)
 GATED = (SAMPLE, COMMAND)
+PER_JOINT = (SAMPLE, COMMAND, NOCOMMAND)
 
 
 class Keys:
@@ -22,12 +25,14 @@ class Keys:
         self.estimate = f"{self.root}/observer/estimate"
         self.sample = [f"{self.root}/link/sample/{j}" for j in range(n_joints)]
         self.command = [f"{self.root}/link/command/{j}" for j in range(n_joints)]
+        self.nocommand = [f"{self.root}/sync/nocommand/{j}" for j in range(n_joints)]
         self.truth = f"{self.root}/truth"
         self._route: dict[str, tuple[str, int | None]] = {
             self.measurement: (MEASUREMENT, None), self.estimate: (ESTIMATE, None)}
         for j in range(n_joints):
             self._route[self.sample[j]] = (SAMPLE, j)
             self._route[self.command[j]] = (COMMAND, j)
+            self._route[self.nocommand[j]] = (NOCOMMAND, j)
 
     def key(self, link: str, joint: int | None) -> str:
         """The key a message of `link` (and `joint`, on gated links) travels on."""
@@ -36,7 +41,10 @@ class Keys:
         if link == ESTIMATE:
             return self.estimate
         assert joint is not None
-        return self.sample[joint] if link == SAMPLE else self.command[joint]
+        return self._per_joint(link)[joint]
+
+    def _per_joint(self, link: str) -> list[str]:
+        return {SAMPLE: self.sample, COMMAND: self.command, NOCOMMAND: self.nocommand}[link]
 
     def route(self, key: str) -> tuple[str, int | None] | None:
         """(link, joint) of a control key of this run, or None for any other key."""
@@ -44,14 +52,16 @@ class Keys:
 
     def keys_of(self, link: str) -> list[str]:
         """Every key `link` uses: one per joint on the gated links."""
-        if link in GATED:
-            return list(self.sample if link == SAMPLE else self.command)
+        if link in PER_JOINT:
+            return list(self._per_joint(link))
         return [self.key(link, None)]
 
     def subscription(self, link: str) -> str:
         """The key expression that subscribes to every key of `link`."""
         if link in GATED:
             return f"{self.root}/link/{link}/*"
+        if link == NOCOMMAND:
+            return f"{self.root}/sync/{link}/*"
         return self.key(link, None)
 
     def stats(self, node: str) -> str:

@@ -11,6 +11,8 @@ class Ledger:
         self.sent: dict[tuple[str, int | None], list[int]] = {}
         self.received: dict[tuple[str, int | None], list[int]] = {}
         self.rejected: Counter[tuple[str, str]] = Counter()
+        self.lost: Counter[tuple[str, int | None]] = Counter()        # dropped by an impairment
+        self.duplicated: Counter[tuple[str, int | None]] = Counter()  # extra copies delivered
 
     def count_sent(self, link: str, joint: int | None, nbytes: int) -> None:
         c = self.sent.get((link, joint))
@@ -36,9 +38,12 @@ class Ledger:
             "received": [[lk, j, m, b]
                          for (lk, j), (m, b) in sorted(self.received.items(), key=_order)],
             "rejected": [[lk, r, c] for (lk, r), c in sorted(self.rejected.items())],
+            "lost": [[lk, j, c] for (lk, j), c in sorted(self.lost.items(), key=_order)],
+            "duplicated": [[lk, j, c]
+                           for (lk, j), c in sorted(self.duplicated.items(), key=_order)],
         }
 
 
-def _order(item: tuple[tuple[str, int | None], list[int]]) -> tuple[str, int]:
+def _order(item: tuple[tuple[str, int | None], Any]) -> tuple[str, int]:
     (link, joint), _ = item
     return link, -1 if joint is None else joint

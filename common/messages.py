@@ -55,7 +55,16 @@ class Command(NamedTuple):
     u_nu: float | None
 
 
-Message = Measurement | Estimate | Sample | Command
+class NoCommand(NamedTuple):
+    """controller -> plant on the sync channel, lockstep only: the sample (k, seq) of this joint
+    was lost on its way, so no command will come. Not control traffic."""
+
+    k: int
+    seq: int
+    joint: int
+
+
+Message = Measurement | Estimate | Sample | Command | NoCommand
 
 
 class Rejected(ValueError):

@@ -86,6 +86,12 @@ def _links(ledgers: dict[str, dict[str, Any]], n: int, samples: int) -> dict[str
             for lk, reason, c in led["rejected"]:
                 if lk == link:
                     rejected[reason] = rejected.get(reason, 0) + c
+        lost = [sum(r[2] for led in ledgers.values() for r in led["lost"]
+                    if r[0] == link and r[1] == p["joint"]) for p in per]
+        dups = [sum(r[2] for led in ledgers.values() for r in led["duplicated"]
+                    if r[0] == link and r[1] == p["joint"]) for p in per]
+        for p, lo, du in zip(per, lost, dups, strict=True):
+            p["lost_messages"], p["duplicated_messages"] = lo, du
         out[link] = {
             "sent_messages": m, "sent_bytes": b,
             "received_messages": sum(p["received_messages"] for p in per),
@@ -93,6 +99,8 @@ def _links(ledgers: dict[str, dict[str, Any]], n: int, samples: int) -> dict[str
             "baseline_messages": base_m, "baseline_bytes": base_b,
             "saved_messages_pct": _pct(base_m - m, base_m),
             "saved_bytes_pct": _pct(base_b - b, base_b),
+            "lost_messages": sum(lost),
+            "duplicated_messages": sum(dups),
             "rejected": rejected,
             "per_joint": per if link in GATED else [],
         }
@@ -127,13 +135,20 @@ def format_table(r: dict[str, Any]) -> str:
     row("max |tau| [N m]", r["torque"]["max_abs"], ".3f")
     row(f"max |w - w_hat| after {OBSERVER_FROM_S:g} s [N m]",
         r["observer"]["max_abs_error_after_5s"], ".3e")
-    lines += ["", f"{'link':14}{'sent msgs':>12}{'baseline':>12}{'saved':>9}"
-                  f"{'sent bytes':>13}{'baseline':>12}{'saved':>9}{'rejected':>10}"]
+    lines += ["", f"{'link':13}{'sent msgs':>10}{'baseline':>10}{'saved':>9}"
+                  f"{'sent bytes':>12}{'baseline':>11}{'saved':>9}{'lost':>7}{'dup':>6}"
+                  f"{'rejected':>9}"]
     for name, lk in r["links"].items():
-        lines.append(f"{name:14}{lk['sent_messages']:>12d}{lk['baseline_messages']:>12d}"
-                     f"{lk['saved_messages_pct']:>8.2f}%{lk['sent_bytes']:>13d}"
-                     f"{lk['baseline_bytes']:>12d}{lk['saved_bytes_pct']:>8.2f}%"
-                     f"{sum(lk['rejected'].values()):>10d}")
+        lines.append(f"{name:13}{lk['sent_messages']:>10d}{lk['baseline_messages']:>10d}"
+                     f"{lk['saved_messages_pct']:>8.2f}%{lk['sent_bytes']:>12d}"
+                     f"{lk['baseline_bytes']:>11d}{lk['saved_bytes_pct']:>8.2f}%"
+                     f"{lk['lost_messages']:>7d}{lk['duplicated_messages']:>6d}"
+                     f"{sum(lk['rejected'].values()):>9d}")
+    pc = r.get("plant")
+    if pc and (pc["late_commands"] or pc["reordered_commands"] or pc["commands_in_flight_at_end"]):
+        lines.append(f"commands: {pc['late_commands']} applied after their own sample, "
+                     f"{pc['reordered_commands']} overtaken (not applied), "
+                     f"{pc['commands_in_flight_at_end']} still in flight at the end")
     rt = r.get("realtime")
     if rt:
         lines += ["", f"realtime: {rt['deadline_misses']} deadline misses in {rt['samples']} "

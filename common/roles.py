@@ -17,7 +17,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
-from common import report
+from common import build, report
 from common.config import Scenario
 from common.endpoint import Endpoint, Node
 from common.keys import Keys
@@ -91,7 +91,7 @@ def serve_responder(sc: Scenario, role: str, opts: RoleOptions) -> int:
     n = sc.arm.n_joints
     keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
     node: Node = ObserverNode(sc) if role == "observer" else ControllerNode(sc)
-    ep = Endpoint(node, codec, keys)
+    ep = Endpoint(node, codec, keys, build.impairments(sc, node.subscriptions))
     with open_session(opts.net) as session:
         fabric = stop.fabric = Fabric(session, keys, role)
         _attach(fabric, ep, node, keys)
@@ -133,7 +133,7 @@ def serve_plant(sc: Scenario, opts: RoleOptions) -> PlantResult:
     n = sc.arm.n_joints
     keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
     plant = PlantNode(sc, lockstep=opts.clock == "lockstep")
-    ep = Endpoint(plant, codec, keys)
+    ep = Endpoint(plant, codec, keys, build.impairments(sc, plant.subscriptions))
     error: str | None = None
     extra: dict[str, Any] = {}
     wall = 0.0
@@ -167,6 +167,7 @@ def serve_plant(sc: Scenario, opts: RoleOptions) -> PlantResult:
     missing = [p for p in PEERS if p not in ledgers]
     if missing:
         extra["missing_counters"] = missing
+    extra["plant"] = plant.counters()
     trace = plant.trace.arrays()
     rep = None
     if len(plant.trace):

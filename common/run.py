@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from common import memory, report
+from common import build, memory, report
 from common.config import Scenario
 from common.endpoint import Endpoint
 from common.keys import Keys
@@ -29,7 +29,7 @@ def run_memory(sc: Scenario) -> Outcome:
     n = sc.arm.n_joints
     codec, keys = Codec(sc.run.run_id, n), Keys(sc.run.run_id, n)
     plant = PlantNode(sc)
-    endpoints = [Endpoint(node, codec, keys)
+    endpoints = [Endpoint(node, codec, keys, build.impairments(sc, node.subscriptions))
                  for node in (plant, ObserverNode(sc), ControllerNode(sc))]
     t0 = time.perf_counter()
     memory.run(endpoints)
@@ -38,4 +38,5 @@ def run_memory(sc: Scenario) -> Outcome:
         raise RuntimeError(f"the run stalled at sample {plant.k} of {plant.samples}")
     trace = plant.trace.arrays()
     ledgers = {ep.node.name: ep.ledger.to_dict() for ep in endpoints}
-    return Outcome(report.build(sc, trace, ledgers, wall, "memory"), trace)
+    extra = {"plant": plant.counters()}
+    return Outcome(report.build(sc, trace, ledgers, wall, "memory", extra), trace)

@@ -14,19 +14,21 @@ from typing import Any
 
 import msgpack
 
-from common.keys import COMMAND, ESTIMATE, MEASUREMENT, SAMPLE
-from common.messages import Command, Estimate, Measurement, Message, Sample
+from common.keys import COMMAND, ESTIMATE, MEASUREMENT, NOCOMMAND, SAMPLE
+from common.messages import Command, Estimate, Measurement, Message, NoCommand, Sample
 
 VERSION = 1
 MAX_ABS = 1e9   # no angle, rate, torque or time of a sane run comes near; beyond it pow() overflows
-KIND = {MEASUREMENT: "meas", ESTIMATE: "est", SAMPLE: "smp", COMMAND: "cmd"}
+KIND = {MEASUREMENT: "meas", ESTIMATE: "est", SAMPLE: "smp", COMMAND: "cmd", NOCOMMAND: "nocmd"}
 _FIELDS = {
     MEASUREMENT: frozenset({"v", "kind", "run", "k", "t", "q", "qd", "qdd", "tau"}),
     ESTIMATE: frozenset({"v", "kind", "run", "k", "w_hat"}),
     SAMPLE: frozenset({"v", "kind", "run", "k", "seq", "j", "t", "q", "qd", "p", "nu"}),
     COMMAND: frozenset({"v", "kind", "run", "k", "seq", "j", "phi_p", "u_nu"}),
+    NOCOMMAND: frozenset({"v", "kind", "run", "k", "seq", "j"}),
 }
 _OPTIONAL = {COMMAND: frozenset({"phi_p", "u_nu"})}
+LEDGER_FIELDS = {"sent", "received", "rejected", "lost", "duplicated"}
 
 
 class SchemaError(ValueError):
@@ -72,6 +74,9 @@ class Codec:
             if msg.u_nu is not None:
                 d["u_nu"] = msg.u_nu
             return self._pack(d)
+        if type(msg) is NoCommand:
+            return self._pack({"v": VERSION, "kind": "nocmd", "run": self.run, "k": msg.k,
+                               "seq": msg.seq, "j": msg.joint})
         raise TypeError(f"not a message: {msg!r}")
 
     # -- decode -------------------------------------------------------------------------
@@ -108,6 +113,8 @@ class Codec:
         seq, j = _int(d, "seq"), _int(d, "j")
         if j >= self.n or (joint is not None and j != joint):
             raise SchemaError("joint", f"j = {j} (key joint {joint}, {self.n} joints)")
+        if link == NOCOMMAND:
+            return NoCommand(k, seq, j)
         if link == SAMPLE:
             return Sample(k, seq, j, _float(d, "t"), _float(d, "q"), _float(d, "qd"),
                           _bool(d, "p"), _bool(d, "nu"))
@@ -169,6 +176,6 @@ def decode_stats(payload: bytes) -> dict[str, Any]:
     if type(d) is not dict or d.get("v") != VERSION or set(d) != {"v", "node", "ledger", "extra"}:
         raise SchemaError("fields", "stats need v, node, ledger and extra")
     ledger = d["ledger"]
-    if type(ledger) is not dict or set(ledger) != {"sent", "received", "rejected"}:
-        raise SchemaError("fields", "a ledger needs sent, received and rejected")
+    if type(ledger) is not dict or set(ledger) != LEDGER_FIELDS:
+        raise SchemaError("fields", f"a ledger needs {sorted(LEDGER_FIELDS)}")
     return d

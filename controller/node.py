@@ -9,15 +9,15 @@ from __future__ import annotations
 from common import build
 from common.config import Scenario
 from common.endpoint import Out
-from common.keys import COMMAND, SAMPLE
+from common.keys import COMMAND, NOCOMMAND, SAMPLE
 from common.laws import phi
-from common.messages import Command, Message, Rejected, Sample
+from common.messages import Command, Message, NoCommand, Rejected, Sample
 
 
 class ControllerNode:
     name: str = "controller"
     subscriptions: tuple[str, ...] = (SAMPLE,)
-    publications: tuple[str, ...] = (COMMAND,)
+    publications: tuple[str, ...] = (COMMAND, NOCOMMAND)
 
     def __init__(self, sc: Scenario):
         n = sc.arm.n_joints
@@ -28,6 +28,11 @@ class ControllerNode:
 
     def start(self) -> list[Out]:
         return []
+
+    def lost(self, link: str, msg: Message) -> list[Out]:
+        """A sample lost on its way: tell the lockstep no command will come (sync channel)."""
+        assert type(msg) is Sample
+        return [(NOCOMMAND, msg.joint, NoCommand(msg.k, msg.seq, msg.joint))]
 
     def handle(self, link: str, msg: Message) -> list[Out]:
         assert type(msg) is Sample

@@ -25,6 +25,9 @@ class ObserverNode:
     def start(self) -> list[Out]:
         return []
 
+    def lost(self, link: str, msg: Message) -> list[Out]:
+        return []   # the plant-side bus is not impaired: never called
+
     def handle(self, link: str, msg: Message) -> list[Out]:
         assert type(msg) is Measurement
         if msg.k != self._next_k:

@@ -13,8 +13,8 @@ from __future__ import annotations
 from common import build
 from common.config import Scenario
 from common.endpoint import Out
-from common.keys import COMMAND, ESTIMATE, MEASUREMENT, SAMPLE
-from common.messages import Command, Estimate, Measurement, Message, Rejected, Sample
+from common.keys import COMMAND, ESTIMATE, MEASUREMENT, NOCOMMAND, SAMPLE
+from common.messages import Command, Estimate, Measurement, Message, NoCommand, Rejected, Sample
 from plant.actuator import Actuator
 from plant.disturbance import Disturbance
 from plant.dynamics import TrueArm
@@ -24,7 +24,7 @@ from plant.trace import Trace
 
 class PlantNode:
     name: str = "plant"
-    subscriptions: tuple[str, ...] = (ESTIMATE, COMMAND)
+    subscriptions: tuple[str, ...] = (ESTIMATE, COMMAND, NOCOMMAND)
     publications: tuple[str, ...] = (MEASUREMENT, SAMPLE)
 
     def __init__(self, sc: Scenario, lockstep: bool = True):
@@ -47,9 +47,14 @@ class PlantNode:
         self._w_hat: tuple[float, ...] | None = None
         self._w_hat_last = (0.0,) * n
         self._outstanding = [0] * n                # samples sent and not yet answered, per joint
-        self._commands: list[Command] = []
+        # commands in virtual flight: (due sample, joint, seq, command); delays of both links
+        self._pending: list[tuple[int, int, int, Command]] = []
+        self._delay = [m for link, m in build.impairments(sc, (SAMPLE, COMMAND)).items()
+                       if getattr(sc.impair, link).delay_ms or getattr(sc.impair, link).jitter_ms]
+        self._last_applied = [-1] * n
         self.late_estimates = 0
-        self.late_commands = 0                     # applied at a later sample than their own
+        self.late_commands = 0          # applied at a later sample than their own
+        self.reordered_commands = 0     # overtaken by a newer one of their joint: not applied
 
     @property
     def done(self) -> bool:
@@ -85,16 +90,34 @@ class PlantNode:
                                f"estimate k = {msg.k} at sample {self.k}")
             self._w_hat = msg.w_hat
         else:
-            assert type(msg) is Command
-            j = msg.joint
-            if self._outstanding[j] == 0 or msg.k > self.k or (self.lockstep and msg.k != self.k):
-                raise Rejected("stale", f"command k = {msg.k} joint {j} at sample {self.k}")
-            self._outstanding[j] -= 1
-            self.late_commands += msg.k < self.k
-            self._commands.append(msg)
+            assert type(msg) is Command or type(msg) is NoCommand
+            self._answered(msg)
+            if type(msg) is Command:
+                due = msg.k + sum(m.delay_ticks(msg.joint, msg.seq) for m in self._delay)
+                self._pending.append((max(due, self.k), msg.joint, msg.seq, msg))
+        return self._maybe_advance()
+
+    def lost(self, link: str, msg: Message) -> list[Out]:
+        """A command lost on its way: the sample is answered, and nothing will be applied."""
+        assert type(msg) is Command
+        self._answered(msg)
+        return self._maybe_advance()
+
+    def _answered(self, msg: Command | NoCommand) -> None:
+        j = msg.joint
+        if self._outstanding[j] == 0 or msg.k > self.k or (self.lockstep and msg.k != self.k):
+            raise Rejected("stale", f"answer k = {msg.k} joint {j} at sample {self.k}")
+        self._outstanding[j] -= 1
+
+    def _maybe_advance(self) -> list[Out]:
         if self.lockstep and self.ready and not self.done:
             return self._advance()
         return []
+
+    def counters(self) -> dict[str, int]:
+        return {"late_estimates": self.late_estimates, "late_commands": self.late_commands,
+                "reordered_commands": self.reordered_commands,
+                "commands_in_flight_at_end": len(self._pending)}
 
     def waiting_for(self) -> str:
         """What the lockstep is waiting on, for error messages."""
@@ -115,9 +138,16 @@ class PlantNode:
         """Apply the commands of k, compute tau (36), record, integrate to k+1."""
         assert self._w_hat is not None
         t = self.k * self.h
-        for c in sorted(self._commands, key=lambda c: (c.joint, c.seq)):  # not arrival order
-            self.actuator.apply(c.joint, c.phi_p, c.u_nu)
-        self._commands.clear()
+        due = sorted(p for p in self._pending if p[0] <= self.k) if self._pending else []
+        if due:  # in order of delivery time, never of arrival
+            self._pending = [p for p in self._pending if p[0] > self.k]
+        for _, j, seq, c in due:
+            if seq < self._last_applied[j]:
+                self.reordered_commands += 1
+                continue
+            self._last_applied[j] = seq
+            self.late_commands += c.k < self.k
+            self.actuator.apply(j, c.phi_p, c.u_nu)
         tau = self.actuator.torque(t, self.q, self.qd, self._w_hat)
         self.trace.record(self.q, self.qd, self._qdd, tau, self._x_d, self._e_p, self._e_nu,
                           self._w, self._w_hat, tuple(p for p, _ in self._fired),
