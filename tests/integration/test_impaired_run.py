@@ -1,0 +1,73 @@
+"""Impaired runs repeat exactly, equal across transports, and their ledger adds up."""
+
+from __future__ import annotations
+
+import pytest
+from helpers import assert_bitwise_equal, cli, counters, load_run
+
+from common import config
+from common.run import run_memory
+
+IMPAIRED = ["impair.seed=11", "impair.sample.loss=0.2", "impair.sample.duplicate=0.1",
+            "impair.sample.delay_ms=1", "impair.command.jitter_ms=4",
+            "impair.command.burst_p=0.05", "impair.command.burst_r=0.4",
+            "impair.command.duplicate=0.05"]
+
+
+@pytest.fixture(scope="module")
+def impaired():
+    return run_memory(config.load(None, [*IMPAIRED, "run.duration_s=5"]))
+
+
+def test_the_same_impaired_scenario_twice_gives_identical_traces(impaired):
+    again = run_memory(config.load(None, [*IMPAIRED, "run.duration_s=5"]))
+    assert_bitwise_equal(impaired.trace, again.trace)
+    assert counters(impaired.report) == counters(again.report)
+
+
+def test_a_different_seed_gives_a_different_run(impaired):
+    other = run_memory(config.load(None, [*IMPAIRED, "run.duration_s=5", "impair.seed=12"]))
+    assert not (other.trace["tau"] == impaired.trace["tau"]).all()
+
+
+def test_the_ledger_adds_up_on_every_link(impaired):
+    rep = impaired.report
+    fired = (impaired.trace["etm_p"] | impaired.trace["etm_nu"]).sum(axis=0).tolist()
+    for name in ("sample", "command"):
+        link = rep["links"][name]
+        assert link["lost_messages"] > 0 and link["duplicated_messages"] > 0, name
+        for p in link["per_joint"]:
+            # sent = delivered + lost in transit; suppressed + sent = the periodic baseline
+            assert p["sent_messages"] == p["received_messages"] + p["lost_messages"]
+            suppressed = p["baseline_messages"] - p["sent_messages"]
+            assert suppressed + p["sent_messages"] == rep["samples"][0]
+        assert link["rejected"] == {}, "duplicates are counted apart from rejections"
+    samples = rep["links"]["sample"]["per_joint"]
+    assert [p["sent_messages"] for p in samples] == fired
+    # every delivered sample is answered by a command: the command link sends what arrived
+    commands = rep["links"]["command"]["per_joint"]
+    assert ([p["sent_messages"] for p in commands] == [p["received_messages"] for p in samples])
+    assert rep["plant"]["late_commands"] > 0
+
+
+def test_loss_and_delay_cost_tracking_but_the_run_completes(impaired):
+    clean = run_memory(config.load(None, ["run.duration_s=5"]))
+    assert len(impaired.trace["t"]) == len(clean.trace["t"]) == 5000
+    assert not (impaired.trace["q"] == clean.trace["q"]).all()
+
+
+def test_zenoh_equals_memory_bit_for_bit_under_impairments(tmp_path):
+    sets = [*IMPAIRED, "run.duration_s=3"]
+    mem = run_memory(config.load(None, sets))
+    cli("run", *(a for s in sets for a in ("--set", s)), "--quiet",
+        "--json", str(tmp_path / "z.json"), "--trace", str(tmp_path / "z.npz"))
+    rep, trace = load_run(tmp_path, "z")
+    assert_bitwise_equal(mem.trace, trace)
+    assert counters(rep) == counters(mem.report)
+    assert rep["plant"] == mem.report["plant"]
+
+
+def test_realtime_refuses_impairments_clearly():
+    res = cli("run", "--clock", "realtime", "--set", "impair.sample.loss=0.1", check=False,
+              timeout=60)
+    assert res.returncode == 2 and "impair" in res.stderr and "lockstep" in res.stderr
