@@ -44,6 +44,7 @@ def build(sc: Scenario, trace: dict[str, np.ndarray], ledgers: dict[str, dict[st
         "samples": [samples] * n,
         "triggers": triggers,
         "links": _links(ledgers, n, samples),
+        "rejections": _rejections(ledgers),
         "tracking": {
             "abs_e_p_at": at,
             "abs_e_p_final": e_p[-1].tolist(),
@@ -104,6 +105,16 @@ def _links(ledgers: dict[str, dict[str, Any]], n: int, samples: int) -> dict[str
             "rejected": rejected,
             "per_joint": per if link in GATED else [],
         }
+    return out
+
+
+def _rejections(ledgers: dict[str, dict[str, Any]]) -> dict[str, dict[str, int]]:
+    """Every refused payload, by receiving node and reason (sync channel and unknown keys too)."""
+    out: dict[str, dict[str, int]] = {}
+    for node, led in ledgers.items():
+        for link, reason, c in led["rejected"]:
+            key = f"{link}/{reason}"
+            out.setdefault(node, {})[key] = out.get(node, {}).get(key, 0) + c
     return out
 
 
