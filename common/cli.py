@@ -56,6 +56,9 @@ def _net_args(p: argparse.ArgumentParser, listen_default: list[str] | None) -> N
                    help="zenoh's low-latency unicast transport (QoS off); all roles must agree")
     p.add_argument("--startup-timeout-s", type=float, default=60.0,
                    help="how long to wait for the other roles to appear")
+    p.add_argument("--lease-ms", type=int,
+                   help="zenoh link lease: a hung peer is declared gone after this long "
+                        "(zenoh's default is 10000)")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -74,6 +77,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--lowlatency", action="store_true",
                    help="zenoh's low-latency unicast transport (QoS off) on every process: "
                         "faster, but every session of the fabric must agree (see README)")
+    r.add_argument("--lease-ms", type=int, help="zenoh link lease of every role (see the roles)")
     r.add_argument("--run-timeout-s", type=float,
                    help="stop the run after this long (default 120 s + 5 x the duration)")
 
@@ -190,7 +194,7 @@ def _run(args: argparse.Namespace, sc: Scenario) -> int:
     from common.launch import launch
 
     role_args = _passthrough(args, ("scenario", "overrides", "clock", "timeout_s", "apply_at",
-                                    "lowlatency"))
+                                    "lowlatency", "lease_ms"))
     role_args += ["--run-id", sc.run.run_id]
     role_args += ["--no-pin"] if args.no_pin else ["--pin-cpu", str(args.pin_cpu)]
     if args.verbose:
@@ -223,7 +227,9 @@ def _role(args: argparse.Namespace, sc: Scenario) -> int:
     from common.transport import NetConfig, TransportError
 
     listen = args.listen or (["tcp/127.0.0.1:0"] if args.mode == "peer" else [])
-    net = NetConfig(args.mode, tuple(listen), tuple(args.connect), lowlatency=args.lowlatency)
+    extra = {"transport/link/tx/lease": args.lease_ms} if args.lease_ms else {}
+    net = NetConfig(args.mode, tuple(listen), tuple(args.connect), lowlatency=args.lowlatency,
+                    extra=extra)
     if not 0.0 < args.apply_at < 1.0:
         raise ConfigError(f"--apply-at = {args.apply_at!r}: must be in (0, 1)")
     opts = RoleOptions(net, clock=args.clock, timeout_s=args.timeout_s, apply_at=args.apply_at,

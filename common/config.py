@@ -149,6 +149,8 @@ class ControlConfig:
     m: int = 9
     n: int = 13
     initial_jump: str = "none"         # ASSUMPTION: no phi_p jump fed forward at t = 0
+    on_controller_loss: str = "hold"   # safe policy: "hold" the last commands, or "gravity":
+                                       # tau = G(x) - w_hat, no feedback terms
 
     def __post_init__(self) -> None:
         for i in range(1, 9):
@@ -157,6 +159,8 @@ class ControlConfig:
         _check(0 < self.m < self.n, "control.m", self.m, f"needs 0 < m < n = {self.n}")
         _check(self.initial_jump in ("none", "from_zero"), "control.initial_jump",
                self.initial_jump, "expected 'none' or 'from_zero'")
+        _check(self.on_controller_loss in ("hold", "gravity"), "control.on_controller_loss",
+               self.on_controller_loss, "expected 'hold' or 'gravity'")
 
 
 @dataclass(frozen=True)

@@ -171,6 +171,13 @@ def format_table(r: dict[str, Any]) -> str:
                 lines.append(f"  joint {j + 1} sample->command round trip [us]: p50 "
                              f"{p['p50']:.0f}, p99 {p['p99']:.0f}, max {p['max']:.0f} "
                              f"({p['count']} samples)")
+    faults = r.get("faults", {}).get("events")
+    if faults:
+        lines.append(f"faults (safe policy while the controller is away: "
+                     f"{r['faults']['on_controller_loss']}):")
+        lines += [f"  the {f['node']} {f['event']} at sample {f['sample']}" for f in faults]
+        lines.append(f"  {pc['outage_samples']} samples without a controller, "
+                     f"{pc['estimates_missing']} without an estimate" if pc else "")
     if r.get("missing_counters"):
         lines.append(f"counters missing from: {', '.join(r['missing_counters'])}")
     return "\n".join(lines)

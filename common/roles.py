@@ -23,6 +23,7 @@ from common.endpoint import Endpoint, Node
 from common.keys import Keys
 from common.schema import Codec, SchemaError, decode_stats, encode_stats
 from common.transport import (
+    ALIVE,
     DATA,
     END,
     GONE,
@@ -168,6 +169,7 @@ def serve_plant(sc: Scenario, opts: RoleOptions) -> PlantResult:
     if missing:
         extra["missing_counters"] = missing
     extra["plant"] = plant.counters()
+    extra["faults"] = {"events": loop.faults, "on_controller_loss": sc.control.on_controller_loss}
     trace = plant.trace.arrays()
     rep = None
     if len(plant.trace):
@@ -180,6 +182,15 @@ class _Loop:
 
     def __init__(self, fabric: Fabric, ep: Endpoint, plant: PlantNode, keys: Keys, stop: _Stop):
         self.fabric, self.ep, self.plant, self.keys, self.stop = fabric, ep, plant, keys, stop
+        self.faults: list[dict[str, Any]] = []
+
+    def _up(self, node: str) -> bool:
+        return self.plant.controller_up if node == "controller" else self.plant.observer_up
+
+    def _fault(self, node: str, event: str) -> None:
+        self.faults.append({"node": node, "event": event, "sample": self.plant.k,
+                            "wall_time": time.time()})
+        log.warning("the %s %s at sample %d", node, event, self.plant.k)
 
     def control(self, item: tuple[int, str, Any]) -> None:
         """Everything that is not control-link data."""
@@ -187,8 +198,13 @@ class _Loop:
         self.fabric.track(item)
         if tag == QUERY:
             self.fabric.reply(value, _stats(self.ep))
-        elif tag == GONE and key in PEERS:
-            raise TransportError(f"the {key} left at sample {self.plant.k}")
+        elif tag == GONE and key in PEERS and self._up(key):
+            self._fault(key, "left")
+            self.fabric.send(self.ep.outgoing(self.plant.peer_lost(key)))
+        elif tag == ALIVE and key in PEERS and not self._up(key):
+            self.fabric.wait_matched(timeout_s=10.0)   # its subscriptions reach us first
+            self._fault(key, "came back")
+            self.plant.peer_back(key)
         elif tag == END:
             log.warning("another plant ended run %s", self.keys.run_id)
 

@@ -118,8 +118,8 @@ class Fabric:
         self._entities.append(self.session.declare_queryable(
             self.keys.stats(self.name), lambda q: put((QUERY, "", q))))
 
-    def announce(self, timeout_s: float) -> None:
-        """Wait until every publisher has a subscriber, then declare this node alive."""
+    def wait_matched(self, timeout_s: float) -> None:
+        """Wait until every publisher has a subscriber."""
         deadline = time.monotonic() + timeout_s
         for key, pub in self._pubs.items():
             while not pub.matching_status:
@@ -127,6 +127,10 @@ class Fabric:
                     raise TransportError(f"{self.name}: nobody subscribes to {key} after "
                                          f"{timeout_s:g} s")
                 time.sleep(0.001)
+
+    def announce(self, timeout_s: float) -> None:
+        """Wait until every publisher has a subscriber, then declare this node alive."""
+        self.wait_matched(timeout_s)
         self._entities.append(self.session.liveliness().declare_token(self.keys.alive(self.name)))
 
     # -- traffic ---------------------------------------------------------------------------

@@ -20,7 +20,7 @@ class ObserverNode:
         gains = ObserverGains(o.lambda1, o.lambda2, o.eps1, o.eps1p, o.eps1pp, o.eps2, o.eps2p,
                               o.eps2pp, o.gamma)
         self.fxo = FixedTimeObserver(build.arm_model(sc), gains, sc.run.period_s, o.chi1_update)
-        self._next_k = 0
+        self._next_k: int | None = None   # the first measurement sets it: one may join mid-run
 
     def start(self) -> list[Out]:
         return []
@@ -30,8 +30,8 @@ class ObserverNode:
 
     def handle(self, link: str, msg: Message) -> list[Out]:
         assert type(msg) is Measurement
-        if msg.k != self._next_k:
+        if self._next_k is not None and msg.k != self._next_k:
             raise Rejected("stale", f"measurement k = {msg.k}, expected {self._next_k}")
-        self._next_k += 1
+        self._next_k = msg.k + 1
         w_hat = self.fxo.update(msg.q, msg.qd, msg.qdd, msg.tau)
         return [(ESTIMATE, None, Estimate(msg.k, w_hat))]

@@ -26,6 +26,7 @@ class Actuator:
         self.phi_p: list[float | None] = [None] * n
         self.u_nu = [0.0] * n                    # zero until the first command arrives
         self._jump = [0.0] * n
+        self.gravity_only = False                # the safe policy while the controller is away
 
     def apply(self, joint: int, phi_p: float | None, u_nu: float | None) -> None:
         """Take one delivered command."""
@@ -44,6 +45,9 @@ class Actuator:
             self._jump = [jmp + v + (p or 0.0) for jmp, v, p in zip(self._jump, vd, self.phi_p,
                                                                     strict=True)]
         M, Cqd, G = self.model.terms(q, qd)
+        if self.gravity_only:
+            self._jump = [0.0] * len(q)
+            return tuple(g - w for g, w in zip(G, w_hat, strict=True))
         acc = tuple(u + a + jmp / self.h
                     for u, a, jmp in zip(self.u_nu, xdd, self._jump, strict=True))
         self._jump = [0.0] * len(q)

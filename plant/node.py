@@ -52,6 +52,10 @@ class PlantNode:
         self._delay = [m for link, m in build.impairments(sc, (SAMPLE, COMMAND)).items()
                        if getattr(sc.impair, link).delay_ms or getattr(sc.impair, link).jitter_ms]
         self._last_applied = [-1] * n
+        self.on_loss = sc.control.on_controller_loss
+        self.controller_up = self.observer_up = True
+        self.outage_samples = 0         # samples taken while the controller was away
+        self.estimates_missing = 0      # samples servoed with the last estimate: observer away
         self.late_estimates = 0
         self.late_commands = 0          # applied at a later sample than their own
         self.reordered_commands = 0     # overtaken by a newer one of their joint: not applied
@@ -70,6 +74,9 @@ class PlantNode:
         self._fired, self._x_d, self._e_p, self._e_nu = self.sensor.check(t, self.q, self.qd)
         outs: list[Out] = [(MEASUREMENT, None,
                             Measurement(k, t, self.q, self.qd, self._qdd, self.tau_prev))]
+        if not self.controller_up:
+            self.outage_samples += 1
+            return outs
         for j, (p, v) in enumerate(self._fired):
             if p or v:
                 outs.append((SAMPLE, j, Sample(k, self._seq[j], j, t, self.q[j], self.qd[j], p, v)))
@@ -80,7 +87,8 @@ class PlantNode:
     @property
     def ready(self) -> bool:
         """The estimate of this sample and an answer to every sample sent have arrived."""
-        return self._w_hat is not None and not any(self._outstanding)
+        return ((self._w_hat is not None or not self.observer_up)
+                and not any(self._outstanding))
 
     def handle(self, link: str, msg: Message) -> list[Out]:
         if type(msg) is Estimate:
@@ -114,8 +122,29 @@ class PlantNode:
             return self._advance()
         return []
 
+    def peer_lost(self, node: str) -> list[Out]:
+        """A role is gone: the controller's safe policy, or servo on the last estimate."""
+        if node == "controller":
+            self.controller_up = False
+            self._outstanding = [0] * len(self._outstanding)   # no answer will come
+            self.actuator.gravity_only = self.on_loss == "gravity"
+        elif node == "observer":
+            self.observer_up = False
+        return self._maybe_advance()
+
+    def peer_back(self, node: str) -> None:
+        """A role is back: a new controller gets a fresh sample of every joint."""
+        if node == "controller":
+            self.controller_up = True
+            self.actuator.gravity_only = False
+            self.sensor.force_next()
+        elif node == "observer":
+            self.observer_up = True
+
     def counters(self) -> dict[str, int]:
-        return {"late_estimates": self.late_estimates, "late_commands": self.late_commands,
+        return {"outage_samples": self.outage_samples,
+                "estimates_missing": self.estimates_missing,
+                "late_estimates": self.late_estimates, "late_commands": self.late_commands,
                 "reordered_commands": self.reordered_commands,
                 "commands_in_flight_at_end": len(self._pending)}
 
@@ -129,14 +158,15 @@ class PlantNode:
 
     def tick(self) -> list[Out]:
         """Advance now, with what has arrived (the wall-clock driver)."""
-        if self._w_hat is None:
+        if self._w_hat is None and self.observer_up:
             self.late_estimates += 1
-            self._w_hat = self._w_hat_last
         return self._advance()
 
     def _advance(self) -> list[Out]:
         """Apply the commands of k, compute tau (36), record, integrate to k+1."""
-        assert self._w_hat is not None
+        if self._w_hat is None:          # realtime and late, or the observer is away
+            self.estimates_missing += not self.observer_up
+            self._w_hat = self._w_hat_last
         t = self.k * self.h
         due = sorted(p for p in self._pending if p[0] <= self.k) if self._pending else []
         if due:  # in order of delivery time, never of arrival

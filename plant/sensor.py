@@ -22,6 +22,10 @@ class Sensor:
         self._phi_nu_k = [0.0] * n    # phi_nu(e_nu(t_k)) of the last ETM-nu event
         self._started = False
 
+    def force_next(self) -> None:
+        """Fire both triggers on every joint at the next sample (resynchronisation)."""
+        self._started = False
+
     def check(self, t: float, q: Vec, qd: Vec) -> tuple[list[tuple[bool, bool]], Vec, Vec, Vec]:
         """Return per joint (ETM-p fired, ETM-nu fired), and x_d, e_p, e_nu at this sample."""
         xd, vd, _ = self.traj.at(t)

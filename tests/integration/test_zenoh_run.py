@@ -153,23 +153,6 @@ def test_roles_started_by_hand_run_and_report_like_run(tmp_path, router):
     assert_bitwise_equal(run_memory(config.load(None, ["run.duration_s=1"])).trace, trace)
 
 
-def test_a_dying_controller_ends_the_run_with_a_clear_error_and_partial_report(tmp_path, router):
-    common = ("--run-id", "dies", "--set", "run.duration_s=40")
-    observer = _role("observer", router, *common)
-    controller = _role("controller", router, *common)
-    plant = _role("plant", router, *common, "--json", str(tmp_path / "d.json"), "--quiet")
-    _wait_for_token(router, "dies", "plant")
-    time.sleep(0.3)
-    controller.send_signal(signal.SIGKILL)
-    _, err = plant.communicate(timeout=60)
-    assert plant.returncode == 1
-    assert "controller left at sample" in err
-    observer.wait(timeout=20)
-    controller.wait(timeout=5)
-    rep = json.loads((tmp_path / "d.json").read_text())
-    assert 0 < rep["samples"][0] < 40_000
-
-
 def test_sigterm_to_run_stops_every_role_and_still_writes_the_report(tmp_path, router):
     run = subprocess.Popen([*CLI, "run", "--connect", router.endpoint, "--run-id", "term",
                             "--set", "run.duration_s=40", "--quiet",

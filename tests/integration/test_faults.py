@@ -1,0 +1,103 @@
+"""Node faults: the plant notices a lost role at once, applies its safe policy, resynchronises
+when the role comes back, and finishes the run; a hung role is noticed within the lease."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+from helpers import CLI, Router
+
+from common.transport import NetConfig, open_session
+
+
+def _role(name: str, router: Router, *args: str, **kw) -> subprocess.Popen:
+    return subprocess.Popen([*CLI, name, "--connect", router.endpoint, *args], **kw)
+
+
+def _tokens(router: Router, run_id: str) -> set[str]:
+    with open_session(NetConfig("client", (), (router.endpoint,))) as s:
+        replies = s.liveliness().get(f"etc/{run_id}/alive/*", timeout=2.0)
+        return {str(r.ok.key_expr).rsplit("/", 1)[-1] for r in replies if r.ok is not None}
+
+
+def _wait_for(router: Router, run_id: str, node: str, present: bool = True) -> None:
+    deadline = time.monotonic() + 60
+    while (node in _tokens(router, run_id)) != present:
+        assert time.monotonic() < deadline, f"{node} token on {run_id}: wanted {present}"
+        time.sleep(0.05)
+
+
+@pytest.mark.parametrize("policy", ["hold", "gravity"])
+def test_a_killed_controller_is_replaced_and_the_run_recovers(tmp_path, router, policy):
+    run_id = f"kill-{policy}"
+    common = ("--run-id", run_id, "--set", "run.duration_s=30",
+              "--set", f'control.on_controller_loss="{policy}"')
+    observer = _role("observer", router, *common)
+    first = _role("controller", router, *common)
+    plant = _role("plant", router, *common, "--json", str(tmp_path / "k.json"),
+                  "--trace", str(tmp_path / "k.npz"),
+                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    second = None
+    try:
+        _wait_for(router, run_id, "plant")
+        time.sleep(0.5)
+        killed_at = time.time()
+        first.send_signal(signal.SIGKILL)
+        first.wait(timeout=10)
+        second = _role("controller", router, *common)
+        out, err = plant.communicate(timeout=300)
+        assert plant.returncode == 0, err
+        assert second.wait(timeout=30) == 0 and observer.wait(timeout=30) == 0
+    finally:
+        for p in (plant, observer, first, second):
+            if p is not None and p.poll() is None:
+                p.kill()
+    rep = json.loads((tmp_path / "k.json").read_text())
+    events = rep["faults"]["events"]
+    assert [e["event"] for e in events] == ["left", "came back"], events
+    assert events[0]["wall_time"] - killed_at < 0.05, "noticed within 50 ms of the crash"
+    assert rep["faults"]["on_controller_loss"] == policy
+    assert rep["plant"]["outage_samples"] > 0
+    assert "the controller left at sample" in out and "came back" in out
+    assert rep["samples"] == [30_000, 30_000], "the run completes"
+    with np.load(tmp_path / "k.npz") as data:
+        e_p = np.abs(data["e_p"])
+    back = events[1]["sample"]
+    worst = e_p[events[0]["sample"]:back + 1000].max()
+    print(f"{policy}: outage samples {events[0]['sample']}..{back}, worst |e_p| {worst:.3g}, "
+          f"final {e_p[-1].max():.3g}")
+    assert e_p[-1].max() < 0.2 * worst, "tracking recovers after the resync"
+
+
+def test_a_hung_controller_is_declared_gone_within_the_lease(tmp_path, router):
+    run_id = "hung"
+    lease_ms = 1000
+    common = ("--run-id", run_id, "--set", "run.duration_s=30", "--lease-ms", str(lease_ms))
+    observer = _role("observer", router, *common)
+    controller = _role("controller", router, *common)
+    plant = _role("plant", router, *common, "--json", str(tmp_path / "h.json"), "--quiet",
+                  stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_for(router, run_id, "plant")
+        time.sleep(0.5)
+        stopped_at = time.time()
+        controller.send_signal(signal.SIGSTOP)
+        _, err = plant.communicate(timeout=300)
+        assert plant.returncode == 0, err
+    finally:
+        controller.send_signal(signal.SIGCONT)
+        controller.kill()
+        controller.wait(timeout=10)
+        observer.wait(timeout=30)
+        if plant.poll() is None:
+            plant.kill()
+    rep = json.loads((tmp_path / "h.json").read_text())
+    left = rep["faults"]["events"][0]
+    assert left["node"] == "controller" and left["event"] == "left"
+    assert left["wall_time"] - stopped_at < lease_ms / 1000 + 0.5
+    assert rep["samples"] == [30_000, 30_000]
