@@ -155,9 +155,10 @@ def serve_plant(sc: Scenario, opts: RoleOptions) -> PlantResult:
                 error = f"interrupted at sample {plant.k} of {plant.samples}"
         except TransportError as exc:
             error = str(exc)
-        gathered = fabric.gather([p for p in PEERS if p in fabric.alive], timeout_s=5.0)
+        grace = 5.0 if error is None else 2.0   # a failed run may have a silent peer: be brief
+        gathered = fabric.gather([p for p in PEERS if p in fabric.alive], timeout_s=grace)
         fabric.put(keys.sync("end"), b"")
-        fabric.wait_gone(set(PEERS), timeout_s=5.0)   # so that none mistakes our exit for a crash
+        fabric.wait_gone(set(PEERS), timeout_s=grace)  # so that none mistakes our exit for a crash
         fabric.close()
     ledgers = {"plant": ep.ledger.to_dict()}
     for name, payload in gathered.items():

@@ -118,9 +118,10 @@ class PlantNode:
         self._outstanding[j] -= 1
 
     def _maybe_advance(self) -> list[Out]:
-        if self.lockstep and self.ready and not self.done:
-            return self._advance()
-        return []
+        outs: list[Out] = []
+        while self.lockstep and self.ready and not self.done:  # several, if nothing is awaited
+            outs += self._advance()
+        return outs
 
     def peer_lost(self, node: str) -> list[Out]:
         """A role is gone: the controller's safe policy, or servo on the last estimate."""

@@ -101,3 +101,61 @@ def test_a_hung_controller_is_declared_gone_within_the_lease(tmp_path, router):
     assert left["node"] == "controller" and left["event"] == "left"
     assert left["wall_time"] - stopped_at < lease_ms / 1000 + 0.5
     assert rep["samples"] == [30_000, 30_000]
+
+
+def test_a_lost_observer_leaves_the_servo_on_its_last_estimate_and_is_flagged(tmp_path, router):
+    common = ("--run-id", "no-observer", "--set", "run.duration_s=20")
+    observer = _role("observer", router, *common)
+    controller = _role("controller", router, *common)
+    plant = _role("plant", router, *common, "--json", str(tmp_path / "o.json"),
+                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _wait_for(router, "no-observer", "plant")
+    time.sleep(0.5)
+    observer.send_signal(signal.SIGKILL)
+    out, err = plant.communicate(timeout=300)
+    assert plant.returncode == 0, err
+    assert controller.wait(timeout=30) == 0
+    observer.wait(timeout=10)
+    rep = json.loads((tmp_path / "o.json").read_text())
+    assert rep["faults"]["events"][0]["node"] == "observer"
+    assert rep["plant"]["estimates_missing"] > 0
+    assert rep["samples"] == [20_000, 20_000]
+    assert "the observer left at sample" in out and "without an estimate" in out
+
+
+def test_when_the_plant_vanishes_observer_and_controller_exit_with_a_clear_message(router):
+    common = ("--run-id", "no-plant", "--set", "run.duration_s=40")
+    others = [_role(r, router, *common, stderr=subprocess.PIPE, text=True)
+              for r in ("observer", "controller")]
+    plant = _role("plant", router, *common, "--quiet")
+    _wait_for(router, "no-plant", "plant")
+    time.sleep(0.3)
+    plant.send_signal(signal.SIGKILL)
+    plant.wait(timeout=10)
+    for p in others:
+        _, err = p.communicate(timeout=30)
+        assert p.returncode == 3
+        assert "the plant left etc/no-plant without ending the run" in err
+
+
+def test_a_peer_that_stops_answering_ends_the_lockstep_with_a_clear_error(tmp_path, router):
+    common = ("--run-id", "silent", "--set", "run.duration_s=40")
+    observer = _role("observer", router, *common)
+    controller = _role("controller", router, *common)
+    plant = _role("plant", router, *common, "--timeout-s", "2", "--json",
+                  str(tmp_path / "s.json"), "--quiet", stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_for(router, "silent", "plant")
+        time.sleep(0.3)
+        observer.send_signal(signal.SIGSTOP)     # alive (within its 10 s lease) but silent
+        t0 = time.monotonic()
+        _, err = plant.communicate(timeout=60)
+        waited = time.monotonic() - t0
+    finally:
+        observer.send_signal(signal.SIGCONT)
+    assert plant.returncode == 1
+    assert "no answer for 2 s at sample" in err and "waiting for the estimate" in err
+    assert waited < 8, "the timeout, not the lease, ended it"
+    assert json.loads((tmp_path / "s.json").read_text())["samples"][0] > 0
+    for p in (observer, controller):
+        p.wait(timeout=30)
