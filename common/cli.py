@@ -88,6 +88,20 @@ def _parser() -> argparse.ArgumentParser:
     ro.add_argument("--lowlatency", action="store_true",
                     help="zenoh's low-latency unicast transport (QoS off); all sessions must agree")
 
+    sw = sub.add_parser("sweep", help="run a scenario over a grid of loss, delay and seeds")
+    _scenario_args(sw)
+    sw.add_argument("--loss", type=_floats, default=[0.0, 0.05, 0.1, 0.2, 0.4],
+                    help="loss probabilities, comma-separated (default 0,0.05,0.1,0.2,0.4)")
+    sw.add_argument("--delay-ms", type=_floats, default=[0.0, 1.0, 2.0, 5.0, 10.0, 20.0],
+                    help="delays in ms, comma-separated (default 0,1,2,5,10,20)")
+    sw.add_argument("--seeds", type=int, default=3, help="impairment seeds per cell")
+    sw.add_argument("--links", default="sample,command",
+                    help="the gated links to impair (default both)")
+    sw.add_argument("--transport", choices=("memory", "zenoh"), default="memory")
+    sw.add_argument("--jobs", type=int, help="parallel runs (default: CPUs for memory, 1 for "
+                                             "zenoh)")
+    sw.add_argument("--out", type=Path, default=Path("out/sweep"), help="output folder")
+
     pr = sub.add_parser("probe", help="exit 0 if a role of a run is live (container healthchecks)")
     pr.add_argument("--role", choices=ROLE_NAMES, required=True)
     pr.add_argument("--run-id", required=True)
@@ -133,6 +147,8 @@ def main(argv: list[str] | None = None) -> int:
             return _probe(args)
         if args.command == "wire-report":
             return _wire_report(args)
+        if args.command == "sweep":
+            return _sweep(args)
         sc = _load(args)
         if args.command == "run":
             return _run(args, sc)
@@ -150,6 +166,34 @@ def _router(args: argparse.Namespace) -> int:
 
     return serve_router(NetConfig("router", tuple(args.listen), tuple(args.connect),
                                   lowlatency=args.lowlatency))
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        return [float(x) for x in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") \
+            from None
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    import os
+
+    from common import sweep
+
+    links = tuple(x.strip() for x in args.links.split(","))
+    bad = [x for x in links if x not in ("sample", "command")]
+    if bad or args.seeds < 1:
+        raise ConfigError(f"--links {args.links!r} / --seeds {args.seeds}: links are sample "
+                          "and command, seeds >= 1")
+    jobs = args.jobs or (os.cpu_count() or 1 if args.transport == "memory" else 1)
+    base = list(args.overrides) + ([f"run.run_id={json.dumps(args.run_id)}"] if args.run_id
+                                   else [])
+    rows = sweep.run(str(args.scenario) if args.scenario else None, base, args.loss,
+                     args.delay_ms, args.seeds, links, args.transport, jobs, args.out)
+    print(f"{len(rows)} runs: {args.out / 'sweep.csv'}, {args.out / 'sweep.json'} and heat maps "
+          f"{', '.join(str(args.out / (k + '.png')) for k in sweep.FIGURES)}")
+    return 0
 
 
 def _wire_report(args: argparse.Namespace) -> int:

@@ -1,0 +1,36 @@
+"""`etc-cosim sweep` runs the grid, writes the table and a heat map per figure."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+from helpers import cli
+
+from common import config
+from common.run import run_memory
+from common.sweep import FIGURES, figures
+
+
+def test_sweep_writes_csv_json_and_heat_maps_and_the_clean_cell_is_the_clean_run(tmp_path):
+    res = cli("sweep", "--loss", "0,0.3", "--delay-ms", "0,3", "--seeds", "2",
+              "--set", "run.duration_s=2", "--out", str(tmp_path), "--jobs", "2")
+    assert "8 runs" in res.stdout
+    rows = list(csv.DictReader((tmp_path / "sweep.csv").read_text().splitlines()))
+    assert len(rows) == 8 == len(json.loads((tmp_path / "sweep.json").read_text()))
+    for key in FIGURES:
+        png = (tmp_path / f"{key}.png").read_bytes()
+        assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
+    clean = run_memory(config.load(None, ["run.duration_s=2"]))
+    expected = figures(clean.report, clean.trace)
+    for r in rows:
+        if float(r["loss"]) == 0 and float(r["delay_ms"]) == 0:
+            for key, value in expected.items():
+                assert float(r[key]) == value or (value != value and r[key] == "nan"), key
+    lossy = [r for r in rows if float(r["loss"]) == 0.3]
+    assert all(int(r["commands_lost"]) > 0 for r in lossy)
+
+
+def test_sweep_refuses_a_bad_grid_naming_it():
+    res = cli("sweep", "--loss", "0,1.5", "--set", "run.duration_s=1", check=False, timeout=60)
+    assert res.returncode == 2 and "loss" in res.stderr and "1.5" in res.stderr
