@@ -168,8 +168,11 @@ class TriggerConfig:
     etc: bool = True                   # false: every sample updates both loops (no-ETC)
     rho_p: tuple[float, ...] = (0.1, 0.4)
     rho_nu: tuple[float, ...] = (0.1, 0.4)
+    resend_after: int = 0              # beyond the paper: re-sample a joint whose command has
+                                       # not arrived within this many samples (0: off)
 
     def __post_init__(self) -> None:
+        _check(self.resend_after >= 0, "trigger.resend_after", self.resend_after, "must be >= 0")
         for name in ("rho_p", "rho_nu"):
             value = getattr(self, name)
             _check(all(0 < v < 1 for v in value), f"trigger.{name}", value,

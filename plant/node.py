@@ -52,6 +52,9 @@ class PlantNode:
         self._delay = [m for link, m in build.impairments(sc, (SAMPLE, COMMAND)).items()
                        if getattr(sc.impair, link).delay_ms or getattr(sc.impair, link).jitter_ms]
         self._last_applied = [-1] * n
+        self.resend_after = sc.trigger.resend_after
+        self._unanswered_since: list[int | None] = [None] * n   # oldest sample awaiting its command
+        self.resends = 0
         self.on_loss = sc.control.on_controller_loss
         self.controller_up = self.observer_up = True
         self.outage_samples = 0         # samples taken while the controller was away
@@ -70,6 +73,11 @@ class PlantNode:
     def _sample(self) -> list[Out]:
         """Measure at sample k and run both triggers."""
         k, t = self.k, self.k * self.h
+        if self.resend_after:
+            for j, since in enumerate(self._unanswered_since):
+                if since is not None and k - since >= self.resend_after:
+                    self.sensor.force_next(j)
+                    self.resends += 1
         self._qdd, self._w = self.arm.accel(t, self.q, self.qd, self.tau_prev)
         self._fired, self._x_d, self._e_p, self._e_nu = self.sensor.check(t, self.q, self.qd)
         outs: list[Out] = [(MEASUREMENT, None,
@@ -81,6 +89,8 @@ class PlantNode:
             if p or v:
                 outs.append((SAMPLE, j, Sample(k, self._seq[j], j, t, self.q[j], self.qd[j], p, v)))
                 self._seq[j] += 1
+                if self.resend_after:
+                    self._unanswered_since[j] = k
                 self._outstanding[j] += 1
         return outs
 
@@ -143,7 +153,7 @@ class PlantNode:
             self.observer_up = True
 
     def counters(self) -> dict[str, int]:
-        return {"outage_samples": self.outage_samples,
+        return {"resends": self.resends, "outage_samples": self.outage_samples,
                 "estimates_missing": self.estimates_missing,
                 "late_estimates": self.late_estimates, "late_commands": self.late_commands,
                 "reordered_commands": self.reordered_commands,
@@ -177,6 +187,8 @@ class PlantNode:
                 self.reordered_commands += 1
                 continue
             self._last_applied[j] = seq
+            if seq == self._seq[j] - 1:
+                self._unanswered_since[j] = None   # the newest sample of the joint is served
             self.late_commands += c.k < self.k
             self.actuator.apply(j, c.phi_p, c.u_nu)
         tau = self.actuator.torque(t, self.q, self.qd, self._w_hat)

@@ -21,18 +21,23 @@ class Sensor:
         self._phi_p_k = [0.0] * n     # phi_p(e_p(t_k)) of the last ETM-p event
         self._phi_nu_k = [0.0] * n    # phi_nu(e_nu(t_k)) of the last ETM-nu event
         self._started = False
+        self._force: set[int] = set()
 
-    def force_next(self) -> None:
-        """Fire both triggers on every joint at the next sample (resynchronisation)."""
-        self._started = False
+    def force_next(self, joint: int | None = None) -> None:
+        """Fire both triggers at the next sample: on every joint (resynchronisation) or one."""
+        if joint is None:
+            self._started = False
+        else:
+            self._force.add(joint)
 
     def check(self, t: float, q: Vec, qd: Vec) -> tuple[list[tuple[bool, bool]], Vec, Vec, Vec]:
         """Return per joint (ETM-p fired, ETM-nu fired), and x_d, e_p, e_nu at this sample."""
         xd, vd, _ = self.traj.at(t)
-        force = not (self.etc and self._started)
+        force_all = not (self.etc and self._started)
         self._started = True
         fired, e_p, e_nu = [], [], []
         for j in range(len(q)):
+            force = force_all or j in self._force
             ep = q[j] - xd[j]
             phi_p = phi(ep, self.gp)
             z_p = phi_p - self._phi_p_k[j]                                  # (27)
@@ -48,4 +53,5 @@ class Sensor:
             fired.append((p, v))
             e_p.append(ep)
             e_nu.append(env)
+        self._force.clear()
         return fired, xd, tuple(e_p), tuple(e_nu)

@@ -71,3 +71,12 @@ def test_realtime_refuses_impairments_clearly():
     res = cli("run", "--clock", "realtime", "--set", "impair.sample.loss=0.1", check=False,
               timeout=60)
     assert res.returncode == 2 and "impair" in res.stderr and "lockstep" in res.stderr
+
+
+def test_resend_after_costs_messages_and_buys_tracking_under_heavy_loss():
+    lossy = ["run.duration_s=20", "impair.sample.loss=0.3", "impair.command.loss=0.3"]
+    plain = run_memory(config.load(None, lossy)).report
+    resent = run_memory(config.load(None, [*lossy, "trigger.resend_after=5"])).report
+    assert plain["plant"]["resends"] == 0 and resent["plant"]["resends"] > 0
+    assert resent["links"]["sample"]["sent_messages"] > plain["links"]["sample"]["sent_messages"]
+    assert max(resent["tracking"]["abs_e_p_final"]) < max(plain["tracking"]["abs_e_p_final"])
