@@ -129,11 +129,7 @@ def _load(args: argparse.Namespace) -> Scenario:
     overrides = list(args.overrides)
     if args.run_id:
         overrides.append(f"run.run_id={json.dumps(args.run_id)}")
-    sc = config.load(args.scenario, overrides)
-    if getattr(args, "clock", "lockstep") == "realtime" and sc.impair.active:
-        raise ConfigError("impair: impairments are applied in virtual time, so they need "
-                          "--clock lockstep (wall-clock impairments are not built yet)")
-    return sc
+    return config.load(args.scenario, overrides)
 
 
 def main(argv: list[str] | None = None) -> int:

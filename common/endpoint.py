@@ -7,7 +7,9 @@ node code, the wire bytes and the counters are the same whichever carries them.
 from __future__ import annotations
 
 import contextlib
+import heapq
 import logging
+from collections.abc import Callable
 from typing import Protocol
 
 from common.impair import LinkModel
@@ -38,10 +40,18 @@ class Node(Protocol):
 
 class Endpoint:
     def __init__(self, node: Node, codec: Codec, keys: Keys,
-                 impair: dict[str, LinkModel] | None = None):
+                 impair: dict[str, LinkModel] | None = None,
+                 wall_clock: Callable[[], float] | None = None):
         self.node, self.codec, self.keys = node, codec, keys
         self.impair = impair or {}    # the receiving end of these links applies their fate
         self.ledger = Ledger()
+        # On a wall clock, delayed messages wait here (due time, order, link, message, bytes,
+        # copies); in lockstep the plant applies delays in virtual time instead.
+        self.wall_clock = wall_clock
+        self._held: list[tuple[float, int, str, Message, int, int]] = []
+        self._order = 0
+        # told of every message handed to the node (link, joint, lost on the way)
+        self.observe: Callable[[str, int | None, bool], None] | None = None
 
     def start(self) -> list[Wire]:
         return self.outgoing(self.node.start())
@@ -59,6 +69,8 @@ class Endpoint:
             if model is not None:
                 return self._impaired(model, link, msg, len(payload))
             outs = self.node.handle(link, msg)
+            if self.observe is not None:
+                self.observe(link, joint, False)
         except (SchemaError, Rejected) as exc:
             self.ledger.count_rejected(link, exc.reason)
             log.debug("%s rejected a payload on %s: %s", self.node.name, key, exc)
@@ -74,13 +86,41 @@ class Endpoint:
         j, seq = msg.joint, msg.seq  # type: ignore[union-attr]  # gated links only
         if model.lost(j, seq):
             self.ledger.lost[(link, j)] += 1
+            if self.observe is not None:
+                self.observe(link, j, True)
             return self.outgoing(self.node.lost(link, msg))
+        copies = model.copies(j, seq)
+        if self.wall_clock is not None and (delay := model.delay_s(j, seq)) > 0:
+            heapq.heappush(self._held, (self.wall_clock() + delay, self._order, link, msg,
+                                        nbytes, copies))
+            self._order += 1
+            return []
+        return self.outgoing(self._handle_copies(link, msg, nbytes, copies))
+
+    def _handle_copies(self, link: str, msg: Message, nbytes: int, copies: int) -> list[Out]:
         outs = self.node.handle(link, msg)
-        self.ledger.count_received(link, j, nbytes)
-        if model.copies(j, seq) == 2:
-            self.ledger.duplicated[(link, j)] += 1
+        if self.observe is not None:
+            self.observe(link, msg.joint, False)  # type: ignore[union-attr]
+        self.ledger.count_received(link, msg.joint, nbytes)  # type: ignore[union-attr]
+        if copies == 2:
+            self.ledger.duplicated[(link, msg.joint)] += 1   # type: ignore[union-attr]
             with contextlib.suppress(Rejected):   # refusing the copy is what should happen
                 outs = outs + self.node.handle(link, msg)
+        return outs
+
+    def next_due(self) -> float | None:
+        """When the next held message is due (wall clock), if any."""
+        return self._held[0][0] if self._held else None
+
+    def release(self) -> list[Wire]:
+        """Hand the node every held message whose time has come."""
+        outs: list[Out] = []
+        while self._held and self.wall_clock is not None and self._held[0][0] <= self.wall_clock():
+            _, _, link, msg, nbytes, copies = heapq.heappop(self._held)
+            try:
+                outs += self._handle_copies(link, msg, nbytes, copies)
+            except (Rejected, ArithmeticError) as exc:
+                self.ledger.count_rejected(link, getattr(exc, "reason", "arithmetic"))
         return self.outgoing(outs)
 
     def outgoing(self, outs: list[Out]) -> list[Wire]:

@@ -42,8 +42,11 @@ class LinkModel:
         dup = self.cfg.duplicate
         return 2 if dup > 0 and self._u(joint, seq, "dup") < dup else 1
 
-    def delay_ticks(self, joint: int, seq: int) -> int:
-        """Whole sample periods the message is late: it can only act from the next tick on."""
+    def delay_s(self, joint: int, seq: int) -> float:
         c = self.cfg
         ms = c.delay_ms + (c.jitter_ms * self._u(joint, seq, "jitter") if c.jitter_ms else 0.0)
-        return max(0, math.ceil(ms * 1e-3 / self.h - 1e-9))
+        return ms * 1e-3
+
+    def delay_ticks(self, joint: int, seq: int) -> int:
+        """Whole sample periods the message is late: it can only act from the next tick on."""
+        return max(0, math.ceil(self.delay_s(joint, seq) / self.h - 1e-9))

@@ -20,7 +20,7 @@ from typing import Any
 from common import build, report
 from common.config import Scenario
 from common.endpoint import Endpoint, Node
-from common.keys import Keys
+from common.keys import COMMAND, NOCOMMAND, Keys
 from common.schema import Codec, SchemaError, decode_stats, encode_stats
 from common.transport import (
     ALIVE,
@@ -92,7 +92,8 @@ def serve_responder(sc: Scenario, role: str, opts: RoleOptions) -> int:
     n = sc.arm.n_joints
     keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
     node: Node = ObserverNode(sc) if role == "observer" else ControllerNode(sc)
-    ep = Endpoint(node, codec, keys, build.impairments(sc, node.subscriptions))
+    ep = Endpoint(node, codec, keys, build.impairments(sc, node.subscriptions),
+                  time.perf_counter if opts.clock == "realtime" else None)
     with open_session(opts.net) as session:
         fabric = stop.fabric = Fabric(session, keys, role)
         _attach(fabric, ep, node, keys)
@@ -100,8 +101,11 @@ def serve_responder(sc: Scenario, role: str, opts: RoleOptions) -> int:
         log.info("%s live on %s", role, keys.root)
         code = 0
         while not stop.flag:
-            item = fabric.next(None)
-            assert item is not None
+            due = ep.next_due()
+            item = fabric.next(None if due is None else max(0.0, due - time.perf_counter()))
+            fabric.send(ep.release())
+            if item is None:
+                continue
             tag, key, value = item
             if tag == DATA:
                 fabric.send(ep.deliver(key, value))
@@ -134,7 +138,8 @@ def serve_plant(sc: Scenario, opts: RoleOptions) -> PlantResult:
     n = sc.arm.n_joints
     keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
     plant = PlantNode(sc, lockstep=opts.clock == "lockstep")
-    ep = Endpoint(plant, codec, keys, build.impairments(sc, plant.subscriptions))
+    ep = Endpoint(plant, codec, keys, build.impairments(sc, plant.subscriptions),
+                  time.perf_counter if opts.clock == "realtime" else None)
     error: str | None = None
     extra: dict[str, Any] = {}
     wall = 0.0
@@ -227,7 +232,7 @@ class _Loop:
         fabric, ep, plant, keys = self.fabric, self.ep, self.plant, self.keys
         n = len(keys.sample)
         sample_joint = {k: j for j, k in enumerate(keys.sample)}
-        command_joint = {k: j for j, k in enumerate(keys.command)}
+
         sent_at: list[deque[float]] = [deque() for _ in range(n)]
         rtt: list[list[float]] = [[] for _ in range(n)]
         misses = 0
@@ -246,17 +251,25 @@ class _Loop:
                 remaining = until - clock()
                 if remaining <= 0:
                     return
-                item = fabric.next(remaining)
+                due = ep.next_due()
+                item = fabric.next(remaining if due is None else max(0.0, min(remaining,
+                                                                             due - clock())))
+                fabric.send(ep.release())
                 if item is None:
-                    return
+                    continue
                 if item[0] == DATA:
-                    j = command_joint.get(item[1])
-                    if j is not None and sent_at[j]:
-                        rtt[j].append(clock() - sent_at[j].popleft())
                     fabric.send(ep.deliver(item[1], item[2]))
                 else:
                     self.control(item)
 
+        def answered(link: str, j: int | None, lost: bool) -> None:
+            """A sample's answer reached the plant's node (a command), or never will."""
+            if link in (COMMAND, NOCOMMAND) and j is not None and sent_at[j]:
+                sent = sent_at[j].popleft()
+                if link == COMMAND and not lost:
+                    rtt[j].append(clock() - sent)
+
+        ep.observe = answered
         t0 = clock()
         send(ep.start())
         k = 0

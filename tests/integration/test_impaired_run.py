@@ -67,10 +67,18 @@ def test_zenoh_equals_memory_bit_for_bit_under_impairments(tmp_path):
     assert rep["plant"] == mem.report["plant"]
 
 
-def test_realtime_refuses_impairments_clearly():
-    res = cli("run", "--clock", "realtime", "--set", "impair.sample.loss=0.1", check=False,
-              timeout=60)
-    assert res.returncode == 2 and "impair" in res.stderr and "lockstep" in res.stderr
+def test_realtime_applies_impairments_in_wall_time(tmp_path):
+    cli("run", "--clock", "realtime", "--set", "run.duration_s=2",
+        "--set", "impair.command.delay_ms=3", "--set", "impair.sample.loss=0.2",
+        "--quiet", "--json", str(tmp_path / "rt.json"), "--trace", str(tmp_path / "rt.npz"))
+    rep, _ = load_run(tmp_path, "rt")
+    assert rep["links"]["sample"]["lost_messages"] > 0
+    for p in rep["realtime"]["command_rtt_us"]:
+        if p["count"]:
+            assert p["p50"] >= 3000, "the held commands arrive 3 ms late at the earliest"
+    assert rep["plant"]["late_commands"] > 0
+    sample = rep["links"]["sample"]["per_joint"]
+    assert all(p["sent_messages"] == p["received_messages"] + p["lost_messages"] for p in sample)
 
 
 def test_resend_after_costs_messages_and_buys_tracking_under_heavy_loss():
