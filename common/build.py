@@ -10,9 +10,13 @@ from common.laws import LawGains
 from common.trajectory import SumOfSines
 
 
-def arm_model(sc: Scenario) -> ArmModel:
+def arm_params(sc: Scenario) -> LinkParams:
     a = sc.arm
-    return make_arm(a.model, LinkParams(m=a.m, l=a.l, r=a.r, I=a.I, g=a.g))
+    return LinkParams(m=a.m, l=a.l, r=a.r, I=a.I, g=a.g)
+
+
+def arm_model(sc: Scenario) -> ArmModel:
+    return make_arm(sc.arm.model, arm_params(sc))
 
 
 def trajectory(sc: Scenario) -> SumOfSines:

@@ -122,7 +122,25 @@ def _parser() -> argparse.ArgumentParser:
         _net_args(rp, None)
         if role == "plant":
             _output_args(rp)
+            rp.add_argument("--monitor", action="store_true",
+                            help="wait for a monitor, publish ground truth and the report to it")
+
+    mo = sub.add_parser("monitor", help="listen to a run and record it in Rerun")
+    _scenario_args(mo)
+    _clock_args(mo)
+    _net_args(mo, None)
+    _rerun_args(mo)
+    _rerun_args(r)
     return p
+
+
+def _rerun_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--rerun-save", metavar="PATH", help="record to an .rrd file (headless)")
+    g.add_argument("--rerun-connect", metavar="URL", help="stream to a Rerun viewer at URL")
+    g.add_argument("--rerun-spawn", action="store_true", help="spawn a local Rerun viewer")
+    g.add_argument("--rerun-serve", action="store_true",
+                   help="serve gRPC and a web viewer for a browser")
 
 
 def _load(args: argparse.Namespace) -> Scenario:
@@ -240,8 +258,12 @@ def _run(args: argparse.Namespace, sc: Scenario) -> int:
     if args.verbose:
         role_args.insert(0, "-v")
     plant_args = _passthrough(args, ("json", "trace", "quiet"))
+    monitor_args = _passthrough(args, ("rerun_save", "rerun_connect", "rerun_spawn",
+                                       "rerun_serve"))
+    if monitor_args:
+        plant_args.append("--monitor")
     timeout = args.run_timeout_s or 120.0 + 5.0 * sc.run.duration_s
-    return launch(role_args, plant_args, args.connect, timeout, args.lowlatency)
+    return launch(role_args, plant_args, args.connect, timeout, args.lowlatency, monitor_args)
 
 
 def _passthrough(args: argparse.Namespace, names: tuple[str, ...]) -> list[str]:
@@ -276,9 +298,13 @@ def _role(args: argparse.Namespace, sc: Scenario) -> int:
                        startup_timeout_s=args.startup_timeout_s,
                        pin_cpu=None if args.no_pin else args.pin_cpu)
     try:
+        if args.command == "monitor":
+            from common.roles import serve_monitor
+
+            return serve_monitor(sc, opts, _sink(args))
         if args.command != "plant":
             return serve_responder(sc, args.command, opts)
-        result = serve_plant(sc, opts)
+        result = serve_plant(sc, opts, monitored=args.monitor)
     except TransportError as exc:
         print(f"etc-cosim {args.command}: {exc}", file=sys.stderr)
         return 1
@@ -288,6 +314,11 @@ def _role(args: argparse.Namespace, sc: Scenario) -> int:
         print(f"etc-cosim plant: {result.error}", file=sys.stderr)
         return 1
     return 0
+
+
+def _sink(args: argparse.Namespace) -> dict[str, Any]:
+    return {"save": args.rerun_save, "connect": args.rerun_connect, "spawn": args.rerun_spawn,
+            "serve": args.rerun_serve}
 
 
 def write_outputs(rep: dict[str, Any], trace: dict[str, Any], args: argparse.Namespace) -> None:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 MEASUREMENT, ESTIMATE, SAMPLE, COMMAND = "measurement", "estimate", "sample", "command"
 NOCOMMAND = "nocommand"                    # the lockstep's sync channel, per joint
+TRUTH = "truth"                            # ground truth for the monitor, never control traffic
 LINKS = (MEASUREMENT, ESTIMATE, SAMPLE, COMMAND)
 GATED = (SAMPLE, COMMAND)
 PER_JOINT = (SAMPLE, COMMAND, NOCOMMAND)
@@ -27,8 +28,10 @@ class Keys:
         self.command = [f"{self.root}/link/command/{j}" for j in range(n_joints)]
         self.nocommand = [f"{self.root}/sync/nocommand/{j}" for j in range(n_joints)]
         self.truth = f"{self.root}/truth"
+        self.report = f"{self.root}/report"
         self._route: dict[str, tuple[str, int | None]] = {
-            self.measurement: (MEASUREMENT, None), self.estimate: (ESTIMATE, None)}
+            self.measurement: (MEASUREMENT, None), self.estimate: (ESTIMATE, None),
+            self.truth: (TRUTH, None)}
         for j in range(n_joints):
             self._route[self.sample[j]] = (SAMPLE, j)
             self._route[self.command[j]] = (COMMAND, j)
@@ -40,6 +43,8 @@ class Keys:
             return self.measurement
         if link == ESTIMATE:
             return self.estimate
+        if link == TRUTH:
+            return self.truth
         assert joint is not None
         return self._per_joint(link)[joint]
 

@@ -8,6 +8,7 @@ has and ends the run, after which the other roles leave by themselves.
 
 from __future__ import annotations
 
+import os
 import select
 import signal
 import socket
@@ -63,7 +64,7 @@ def _stop_all(children: list[Child], grace_s: float) -> None:
 
 
 def launch(role_args: list[str], plant_args: list[str], connect: str | None,
-           run_timeout_s: float, lowlatency: bool) -> int:
+           run_timeout_s: float, lowlatency: bool, monitor_args: list[str] | None = None) -> int:
     """Start (a router and) the roles, wait for the plant, stop everything; the plant's code."""
     interrupted = []
 
@@ -78,14 +79,35 @@ def launch(role_args: list[str], plant_args: list[str], connect: str | None,
             connect = f"tcp/127.0.0.1:{free_port()}"
             infra.append(_start_router(connect, timeout_s=30.0, lowlatency=lowlatency))
         net = ["--connect", connect, "--listen", "tcp/127.0.0.1:0"]
+        if monitor_args:   # on another CPU than the roles: it must never slow them down
+            infra.append(_spawn("monitor", [*_other_cpu(role_args), *net, *monitor_args]))
         for role in ROLES:
             roles.append(_spawn(role, [*role_args, *net, *(plant_args if role == "plant" else [])]))
-        return _watch(roles, run_timeout_s, interrupted)
+        code = _watch(roles, run_timeout_s, interrupted)
+        if monitor_args:
+            try:
+                infra[-1].proc.wait(timeout=120)   # let it finish writing the recording
+            except subprocess.TimeoutExpired:
+                print("etc-cosim run: the monitor did not finish its recording", file=sys.stderr)
+                code = code or 1
+            else:
+                code = code or (1 if infra[-1].proc.returncode else 0)
+        return code
     finally:
         _stop_all(roles, grace_s=10.0)
         _stop_all(infra, grace_s=5.0)
         for s, h in old.items():
             signal.signal(s, h)
+
+
+def _other_cpu(role_args: list[str]) -> list[str]:
+    """The roles' flags with the pinned CPU moved to another one, when there is one."""
+    if "--pin-cpu" not in role_args:
+        return role_args
+    i = role_args.index("--pin-cpu")
+    cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else [0]
+    others = [c for c in cpus if str(c) != role_args[i + 1]]
+    return [*role_args[:i + 1], str(others[0] if others else cpus[0]), *role_args[i + 2:]]
 
 
 def _watch(roles: list[Child], run_timeout_s: float, interrupted: list[int]) -> int:

@@ -64,7 +64,18 @@ class NoCommand(NamedTuple):
     joint: int
 
 
-Message = Measurement | Estimate | Sample | Command | NoCommand
+class Truth(NamedTuple):
+    """plant -> monitor only, when monitored: what the trace records at sample k."""
+
+    k: int
+    x_d: Vec
+    e_p: Vec
+    e_nu: Vec
+    w: Vec
+    tau: Vec
+
+
+Message = Measurement | Estimate | Sample | Command | NoCommand | Truth
 
 
 class Rejected(ValueError):

@@ -7,6 +7,7 @@ Observer and controller are purely reactive and leave when the plant ends the ru
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import signal
@@ -18,10 +19,19 @@ from dataclasses import dataclass
 from typing import Any
 
 from common import build, report
+from common.arm import PlanarChain
 from common.config import Scenario
 from common.endpoint import Endpoint, Node
 from common.keys import COMMAND, NOCOMMAND, Keys
-from common.schema import Codec, SchemaError, decode_stats, encode_stats
+from common.messages import Estimate, Measurement, Sample, Truth
+from common.schema import (
+    Codec,
+    SchemaError,
+    decode_report,
+    decode_stats,
+    encode_report,
+    encode_stats,
+)
 from common.transport import (
     ALIVE,
     DATA,
@@ -85,6 +95,91 @@ def _stats(ep: Endpoint, extra: dict[str, Any] | None = None) -> bytes:
     return encode_stats(ep.node.name, ep.ledger.to_dict(), extra or {})
 
 
+def serve_monitor(sc: Scenario, opts: RoleOptions, sink: dict[str, Any]) -> int:
+    """Listen to the whole run, record it in Rerun, and recount every link."""
+    from common import monitor  # rerun is imported only by the monitor
+
+    stop = _Stop()
+    n = sc.arm.n_joints
+    keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
+    arm = PlanarChain(build.arm_params(sc))
+    rec = monitor.open_recording(sc.run.run_id, **sink)
+    recorder = monitor.Recorder(rec, n, sc.run.period_s, arm)
+    w_hat: dict[int, tuple[float, ...]] = {}   # estimates and truths meet whichever is first
+    truths: dict[int, Truth] = {}
+    final: dict[str, Any] | None = None
+    with open_session(opts.net) as session:
+        fabric = stop.fabric = Fabric(session, keys, "monitor")
+        fabric.subscribe([f"{keys.root}/**"])
+        fabric.announce(opts.startup_timeout_s)
+        while not stop.flag:
+            item = fabric.next(None)
+            assert item is not None
+            tag, key, value = item
+            if tag != DATA:
+                fabric.track(item)
+                continue
+            if key == keys.sync("end"):   # on the same subscriber as the report: after it
+                break
+            if key == keys.report:
+                with contextlib.suppress(SchemaError):
+                    final = decode_report(value)
+                continue
+            route = keys.route(key)
+            if route is None:
+                continue
+            link, joint = route
+            try:
+                msg = codec.decode(link, value, joint)
+            except SchemaError:
+                continue
+            recorder.heard(link, len(value))
+            if type(msg) is Measurement:
+                recorder.measurement(msg)
+            elif type(msg) is Estimate:
+                recorder.estimate(msg)
+                t = truths.pop(msg.k, None)
+                if t is None:
+                    w_hat[msg.k] = msg.w_hat
+                else:
+                    recorder.estimation_error(msg.k, t.w, msg.w_hat)
+            elif type(msg) is Sample:
+                recorder.sample(msg)
+            elif type(msg) is Truth:
+                recorder.truth(msg.k, msg.x_d, msg.e_p, msg.e_nu, msg.w, msg.tau)
+                wh = w_hat.pop(msg.k, None)
+                if wh is None:
+                    truths[msg.k] = msg
+                else:
+                    recorder.estimation_error(msg.k, msg.w, wh)
+        recorder.flush()
+        fabric.close()
+    rec.flush()
+    print(monitor_counts(recorder.counts, final), flush=True)
+    return 0 if final is None or _counts_agree(recorder.counts, final) else 4
+
+
+def _counts_agree(counts: dict[str, list[int]], final: dict[str, Any]) -> bool:
+    return all(counts.get(name, [0, 0]) == [lk["sent_messages"], lk["sent_bytes"]]
+               for name, lk in final["links"].items())
+
+
+def monitor_counts(counts: dict[str, list[int]], final: dict[str, Any] | None) -> str:
+    """The monitor's own per-link counts next to the nodes' counters."""
+    lines = [f"{'monitor heard':14}{'messages':>10}{'bytes':>12}{'nodes sent':>12}"
+             f"{'bytes':>12}  agree"]
+    for name in ("measurement", "estimate", "sample", "command"):
+        m, b = counts.get(name, [0, 0])
+        if final is None:
+            lines.append(f"{name:14}{m:>10d}{b:>12d}{'-':>12}{'-':>12}  (no report heard)")
+            continue
+        lk = final["links"][name]
+        ok = [m, b] == [lk["sent_messages"], lk["sent_bytes"]]
+        lines.append(f"{name:14}{m:>10d}{b:>12d}{lk['sent_messages']:>12d}"
+                     f"{lk['sent_bytes']:>12d}  {'yes' if ok else 'NO: MISMATCH'}")
+    return "\n".join(lines)
+
+
 def serve_responder(sc: Scenario, role: str, opts: RoleOptions) -> int:
     """Run the observer or the controller until the plant ends the run or disappears."""
     _pin(opts.pin_cpu)
@@ -131,13 +226,14 @@ class PlantResult:
     error: str | None
 
 
-def serve_plant(sc: Scenario, opts: RoleOptions) -> PlantResult:
+def serve_plant(sc: Scenario, opts: RoleOptions, monitored: bool = False) -> PlantResult:
     """Run the plant as time master; return the report of whatever was completed."""
     _pin(opts.pin_cpu)
     stop = _Stop()
     n = sc.arm.n_joints
     keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
-    plant = PlantNode(sc, lockstep=opts.clock == "lockstep")
+    plant = PlantNode(sc, lockstep=opts.clock == "lockstep", truth=monitored)
+    peers = {*PEERS, "monitor"} if monitored else set(PEERS)
     ep = Endpoint(plant, codec, keys, build.impairments(sc, plant.subscriptions),
                   time.perf_counter if opts.clock == "realtime" else None)
     error: str | None = None
@@ -148,7 +244,7 @@ def serve_plant(sc: Scenario, opts: RoleOptions) -> PlantResult:
         _attach(fabric, ep, plant, keys)
         loop = _Loop(fabric, ep, plant, keys, stop)
         try:
-            fabric.wait_alive(set(PEERS), opts.startup_timeout_s, loop.control)
+            fabric.wait_alive(peers, opts.startup_timeout_s, loop.control)
             fabric.announce(opts.startup_timeout_s)
             t0 = time.perf_counter()
             if opts.clock == "lockstep":
@@ -162,9 +258,21 @@ def serve_plant(sc: Scenario, opts: RoleOptions) -> PlantResult:
             error = str(exc)
         grace = 5.0 if error is None else 2.0   # a failed run may have a silent peer: be brief
         gathered = fabric.gather([p for p in PEERS if p in fabric.alive], timeout_s=grace)
+        ledgers = _ledgers(ep, gathered, extra)
+        extra["plant"] = plant.counters()
+        extra["faults"] = {"events": loop.faults,
+                           "on_controller_loss": sc.control.on_controller_loss}
+        trace = plant.trace.arrays()
+        rep = report.build(sc, trace, ledgers, wall, "zenoh", extra) if len(plant.trace) else None
+        if monitored and rep is not None:
+            fabric.put(keys.report, encode_report(rep))
         fabric.put(keys.sync("end"), b"")
-        fabric.wait_gone(set(PEERS), timeout_s=grace)  # so that none mistakes our exit for a crash
+        fabric.wait_gone(peers, timeout_s=grace)  # so that none mistakes our exit for a crash
         fabric.close()
+    return PlantResult(rep, trace, error)
+
+
+def _ledgers(ep: Endpoint, gathered: dict[str, bytes], extra: dict[str, Any]) -> dict[str, Any]:
     ledgers = {"plant": ep.ledger.to_dict()}
     for name, payload in gathered.items():
         try:
@@ -174,13 +282,7 @@ def serve_plant(sc: Scenario, opts: RoleOptions) -> PlantResult:
     missing = [p for p in PEERS if p not in ledgers]
     if missing:
         extra["missing_counters"] = missing
-    extra["plant"] = plant.counters()
-    extra["faults"] = {"events": loop.faults, "on_controller_loss": sc.control.on_controller_loss}
-    trace = plant.trace.arrays()
-    rep = None
-    if len(plant.trace):
-        rep = report.build(sc, trace, ledgers, wall, "zenoh", extra)
-    return PlantResult(rep, trace, error)
+    return ledgers
 
 
 class _Loop:

@@ -8,24 +8,27 @@ short reason (counted by the receiver) and a message naming the field and the va
 
 from __future__ import annotations
 
+import json
 import math
 import zlib
 from typing import Any
 
 import msgpack
 
-from common.keys import COMMAND, ESTIMATE, MEASUREMENT, NOCOMMAND, SAMPLE
-from common.messages import Command, Estimate, Measurement, Message, NoCommand, Sample
+from common.keys import COMMAND, ESTIMATE, MEASUREMENT, NOCOMMAND, SAMPLE, TRUTH
+from common.messages import Command, Estimate, Measurement, Message, NoCommand, Sample, Truth
 
 VERSION = 1
 MAX_ABS = 1e9   # no angle, rate, torque or time of a sane run comes near; beyond it pow() overflows
-KIND = {MEASUREMENT: "meas", ESTIMATE: "est", SAMPLE: "smp", COMMAND: "cmd", NOCOMMAND: "nocmd"}
+KIND = {MEASUREMENT: "meas", ESTIMATE: "est", SAMPLE: "smp", COMMAND: "cmd", NOCOMMAND: "nocmd",
+        TRUTH: "truth"}
 _FIELDS = {
     MEASUREMENT: frozenset({"v", "kind", "run", "k", "t", "q", "qd", "qdd", "tau"}),
     ESTIMATE: frozenset({"v", "kind", "run", "k", "w_hat"}),
     SAMPLE: frozenset({"v", "kind", "run", "k", "seq", "j", "t", "q", "qd", "p", "nu"}),
     COMMAND: frozenset({"v", "kind", "run", "k", "seq", "j", "phi_p", "u_nu"}),
     NOCOMMAND: frozenset({"v", "kind", "run", "k", "seq", "j"}),
+    TRUTH: frozenset({"v", "kind", "run", "k", "x_d", "e_p", "e_nu", "w", "tau"}),
 }
 _OPTIONAL = {COMMAND: frozenset({"phi_p", "u_nu"})}
 LEDGER_FIELDS = {"sent", "received", "rejected", "lost", "duplicated"}
@@ -74,6 +77,10 @@ class Codec:
             if msg.u_nu is not None:
                 d["u_nu"] = msg.u_nu
             return self._pack(d)
+        if type(msg) is Truth:
+            return self._pack({"v": VERSION, "kind": "truth", "run": self.run, "k": msg.k,
+                               "x_d": msg.x_d, "e_p": msg.e_p, "e_nu": msg.e_nu, "w": msg.w,
+                               "tau": msg.tau})
         if type(msg) is NoCommand:
             return self._pack({"v": VERSION, "kind": "nocmd", "run": self.run, "k": msg.k,
                                "seq": msg.seq, "j": msg.joint})
@@ -110,6 +117,8 @@ class Codec:
                                self._vec(d, "qdd"), self._vec(d, "tau"))
         if link == ESTIMATE:
             return Estimate(k, self._vec(d, "w_hat"))
+        if link == TRUTH:
+            return Truth(k, *(self._vec(d, f) for f in ("x_d", "e_p", "e_nu", "w", "tau")))
         seq, j = _int(d, "seq"), _int(d, "j")
         if j >= self.n or (joint is not None and j != joint):
             raise SchemaError("joint", f"j = {j} (key joint {joint}, {self.n} joints)")
@@ -178,4 +187,19 @@ def decode_stats(payload: bytes) -> dict[str, Any]:
     ledger = d["ledger"]
     if type(ledger) is not dict or set(ledger) != LEDGER_FIELDS:
         raise SchemaError("fields", f"a ledger needs {sorted(LEDGER_FIELDS)}")
+    return d
+
+
+def encode_report(report: dict[str, Any]) -> bytes:
+    """The end-of-run report, for listeners (the monitor compares its own counts with it)."""
+    return json.dumps(report).encode()
+
+
+def decode_report(payload: bytes) -> dict[str, Any]:
+    try:
+        d = json.loads(payload)
+    except ValueError:
+        raise SchemaError("malformed", "the report is not JSON") from None
+    if type(d) is not dict or "links" not in d:
+        raise SchemaError("fields", "a report needs links")
     return d

@@ -13,8 +13,17 @@ from __future__ import annotations
 from common import build
 from common.config import Scenario
 from common.endpoint import Out
-from common.keys import COMMAND, ESTIMATE, MEASUREMENT, NOCOMMAND, SAMPLE
-from common.messages import Command, Estimate, Measurement, Message, NoCommand, Rejected, Sample
+from common.keys import COMMAND, ESTIMATE, MEASUREMENT, NOCOMMAND, SAMPLE, TRUTH
+from common.messages import (
+    Command,
+    Estimate,
+    Measurement,
+    Message,
+    NoCommand,
+    Rejected,
+    Sample,
+    Truth,
+)
 from plant.actuator import Actuator
 from plant.disturbance import Disturbance
 from plant.dynamics import TrueArm
@@ -27,7 +36,7 @@ class PlantNode:
     subscriptions: tuple[str, ...] = (ESTIMATE, COMMAND, NOCOMMAND)
     publications: tuple[str, ...] = (MEASUREMENT, SAMPLE)
 
-    def __init__(self, sc: Scenario, lockstep: bool = True):
+    def __init__(self, sc: Scenario, lockstep: bool = True, truth: bool = False):
         n, d = sc.arm.n_joints, sc.disturbance
         model = build.arm_model(sc)
         self.traj = build.trajectory(sc)
@@ -44,6 +53,9 @@ class PlantNode:
         self.tau_prev = (0.0,) * n                # no torque before t = 0
         self._seq = [0] * n
         self.lockstep = lockstep
+        self.truth = truth              # publish ground truth for a monitor
+        if truth:
+            self.publications = (*self.publications, TRUTH)
         self._w_hat: tuple[float, ...] | None = None
         self._w_hat_last = (0.0,) * n
         self._outstanding = [0] * n                # samples sent and not yet answered, per joint
@@ -197,8 +209,10 @@ class PlantNode:
         self.trace.record(self.q, self.qd, self._qdd, tau, self._x_d, self._e_p, self._e_nu,
                           self._w, self._w_hat, tuple(p for p, _ in self._fired),
                           tuple(v for _, v in self._fired))
+        truth: list[Out] = ([(TRUTH, None, Truth(self.k, self._x_d, self._e_p, self._e_nu, self._w,
+                                                 tau))] if self.truth else [])
         self.q, self.qd = self.arm.step(t, self.q, self.qd, tau, self.h, self.substeps)
         self.tau_prev = tau
         self._w_hat_last, self._w_hat = self._w_hat, None
         self.k += 1
-        return [] if self.done else self._sample()
+        return truth if self.done else truth + self._sample()
