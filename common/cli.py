@@ -102,6 +102,10 @@ def _parser() -> argparse.ArgumentParser:
                                              "zenoh)")
     sw.add_argument("--out", type=Path, default=Path("out/sweep"), help="output folder")
 
+    pl = sub.add_parser("plot", help="the paper's figures as PNG files, from a --trace file")
+    pl.add_argument("trace_file", type=Path, metavar="TRACE.npz")
+    pl.add_argument("--out", type=Path, default=Path("out/figures"))
+
     pr = sub.add_parser("probe", help="exit 0 if a role of a run is live (container healthchecks)")
     pr.add_argument("--role", choices=ROLE_NAMES, required=True)
     pr.add_argument("--run-id", required=True)
@@ -163,6 +167,8 @@ def main(argv: list[str] | None = None) -> int:
             return _wire_report(args)
         if args.command == "sweep":
             return _sweep(args)
+        if args.command == "plot":
+            return _plot(args)
         sc = _load(args)
         if args.command == "run":
             return _run(args, sc)
@@ -180,6 +186,20 @@ def _router(args: argparse.Namespace) -> int:
 
     return serve_router(NetConfig("router", tuple(args.listen), tuple(args.connect),
                                   lowlatency=args.lowlatency))
+
+
+def _plot(args: argparse.Namespace) -> int:
+    from common import plots
+
+    try:
+        with np.load(args.trace_file) as data:
+            trace = {k: data[k] for k in data.files}
+    except (OSError, ValueError) as exc:
+        print(f"etc-cosim plot: cannot read {args.trace_file}: {exc}", file=sys.stderr)
+        return 2
+    for path in plots.paper_figures(trace, args.out):
+        print(path)
+    return 0
 
 
 def _floats(text: str) -> list[float]:

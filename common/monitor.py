@@ -109,6 +109,7 @@ class Recorder:
                 self._sent_per_sample[link] = b
         if m.k - self._flushed_k >= BATCH_SAMPLES:
             self.flush()
+            self._flushed_k = m.k
 
     def estimate(self, e: Estimate) -> None:
         for j in range(self.n):
@@ -142,7 +143,6 @@ class Recorder:
                             columns=rr.Scalars.columns(scalars=vals), recording=self.rec)
             rows.clear()
         self._flush_arm()
-        self._flushed_k = max(self._flushed_k, max((r[0] for r in self._arm_rows), default=-1))
 
     def _flush_arm(self) -> None:
         rows, self._arm_rows = self._arm_rows, []

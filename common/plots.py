@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -41,3 +42,78 @@ def heat_map(grid: np.ndarray, losses: list[float], delays: list[float], title: 
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def paper_figures(trace: dict[str, np.ndarray], out_dir: Path) -> list[Path]:
+    """The paper's figures from a trace (`--trace`): one PNG each, returned in order."""
+    plt = _pyplot()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    t, n = trace["t"], trace["q"].shape[1]
+    h = float(t[1] - t[0]) if len(t) > 1 else 1e-3
+    written = []
+
+    def save(fig: Any, name: str) -> None:
+        fig.tight_layout()
+        path = out_dir / name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+
+    fig, axes = plt.subplots(n, 2, figsize=(11, 2.6 * n), squeeze=False)
+    for j in range(n):
+        axes[j, 0].plot(t, trace["x_d"][:, j], "k--", lw=1, label=f"x_d{j + 1}")
+        axes[j, 0].plot(t, trace["q"][:, j], lw=1, label=f"q{j + 1}")
+        axes[j, 0].set_ylabel("[rad]")
+        axes[j, 0].legend(loc="upper right")
+        axes[j, 1].semilogy(t, np.abs(trace["e_p"][:, j]) + 1e-16, lw=0.8)
+        axes[j, 1].set_ylabel(f"|e_p{j + 1}| [rad]")
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    fig.suptitle("trajectory tracking (Figs. 2-3)")
+    save(fig, "tracking.png")
+
+    fig, axes = plt.subplots(n, 1, figsize=(11, 2.4 * n), squeeze=False)
+    for j in range(n):
+        axes[j, 0].plot(t, trace["tau"][:, j], lw=0.6)
+        axes[j, 0].set_ylabel(f"tau{j + 1} [N m]")
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.suptitle("control torque (Figs. 4-5, 13-14)")
+    save(fig, "torque.png")
+
+    fig, axes = plt.subplots(n, 2, figsize=(11, 2.6 * n), squeeze=False)
+    for j in range(n):
+        axes[j, 0].plot(t, trace["w"][:, j], "k--", lw=1, label=f"w{j + 1}")
+        axes[j, 0].plot(t, trace["w_hat"][:, j], lw=0.8, label=f"w_hat{j + 1}")
+        axes[j, 0].set_ylabel("[N m]")
+        axes[j, 0].legend(loc="upper right")
+        axes[j, 1].semilogy(t, np.abs(trace["w"][:, j] - trace["w_hat"][:, j]) + 1e-16, lw=0.6)
+        axes[j, 1].set_ylabel(f"|w{j + 1} - w_hat{j + 1}| [N m]")
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    fig.suptitle("disturbance estimation (Figs. 6-7)")
+    save(fig, "observer.png")
+
+    fig, axes = plt.subplots(2, n, figsize=(11, 5.2), squeeze=False)
+    for row, name in enumerate(("etm_p", "etm_nu")):
+        for j in range(n):
+            k = np.flatnonzero(trace[name][:, j])
+            ax = axes[row, j]
+            if len(k) > 1:
+                ax.stem(t[k[1:]], np.diff(k) * h, markerfmt=".", basefmt=" ")
+            ax.set_title(f"{name.replace('etm_', 'ETM-')} joint {j + 1}: {len(k)} events")
+            ax.set_ylabel("inter-event time [s]")
+            ax.set_xlabel("event time [s]")
+    fig.suptitle("inter-event intervals (Figs. 8-9)")
+    save(fig, "events.png")
+
+    fig, ax = plt.subplots(figsize=(8, 4))
+    fired = trace["etm_p"] | trace["etm_nu"]
+    ax.plot(t, np.arange(1, len(t) + 1) * n, "k--", label="periodic: every sample")
+    ax.plot(t, np.cumsum(fired.sum(axis=1)), label="event-triggered (sample link)")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("messages sent (cumulative)")
+    ax.set_yscale("log")
+    ax.legend()
+    ax.set_title("transmissions against periodic sampling (Fig. 10)")
+    save(fig, "messages.png")
+    return written

@@ -22,6 +22,7 @@ def _router(listen: str, *connect: str) -> subprocess.Popen:
 def test_a_run_across_two_linked_routers_equals_the_memory_run(tmp_path):
     a, b = (f"tcp/127.0.0.1:{free_port()}" for _ in range(2))
     routers = [_router(a), _router(b, a)]
+    observer = controller = None
     try:
         common = ["--run-id", "two-routers", "--set", "run.duration_s=2", "--mode", "client"]
         robot = ["--connect", a]
@@ -35,6 +36,9 @@ def test_a_run_across_two_linked_routers_equals_the_memory_run(tmp_path):
         assert plant.returncode == 0, plant.stderr
         assert observer.wait(timeout=30) == 0 and controller.wait(timeout=30) == 0
     finally:
+        for p in (observer, controller):
+            if p is not None and p.poll() is None:
+                p.kill()
         for r in routers:
             r.send_signal(signal.SIGTERM)
             r.wait(timeout=10)

@@ -34,3 +34,13 @@ def test_sweep_writes_csv_json_and_heat_maps_and_the_clean_cell_is_the_clean_run
 def test_sweep_refuses_a_bad_grid_naming_it():
     res = cli("sweep", "--loss", "0,1.5", "--set", "run.duration_s=1", check=False, timeout=60)
     assert res.returncode == 2 and "loss" in res.stderr and "1.5" in res.stderr
+
+
+def test_plot_writes_the_paper_figures_from_a_trace(tmp_path):
+    cli("run", "--transport", "memory", "--set", "run.duration_s=1", "--quiet",
+        "--trace", str(tmp_path / "t.npz"))
+    res = cli("plot", str(tmp_path / "t.npz"), "--out", str(tmp_path / "fig"))
+    names = {line.rsplit("/", 1)[-1] for line in res.stdout.split()}
+    assert names == {"tracking.png", "torque.png", "observer.png", "events.png", "messages.png"}
+    for name in names:
+        assert (tmp_path / "fig" / name).read_bytes()[:4] == b"\x89PNG"
