@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -127,7 +128,9 @@ def _parser() -> argparse.ArgumentParser:
         if role == "plant":
             _output_args(rp)
             rp.add_argument("--monitor", action="store_true",
-                            help="wait for a monitor, publish ground truth and the report to it")
+                            default=os.environ.get("ETC_COSIM_MONITOR", "0") == "1",
+                            help="wait for a monitor, publish ground truth and the report to it "
+                                 "(default: on if ETC_COSIM_MONITOR=1)")
 
     mo = sub.add_parser("monitor", help="listen to a run and record it in Rerun")
     _scenario_args(mo)
@@ -211,8 +214,6 @@ def _floats(text: str) -> list[float]:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    import os
-
     from common import sweep
 
     links = tuple(x.strip() for x in args.links.split(","))

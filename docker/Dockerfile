@@ -12,7 +12,7 @@ COPY plant/ plant/
 COPY observer/ observer/
 COPY controller/ controller/
 COPY scenarios/ scenarios/
-RUN pip install . \
+RUN pip install ".[rerun]" \
  && useradd --create-home --uid 10001 etc \
  && mkdir -p /out \
  && chown etc /out

@@ -1,6 +1,9 @@
 # The paper's scenario in containers:
 #   docker compose -f docker/compose.yaml up --build --exit-code-from plant
 # The report lands in docker/out/report.json (and the trace in docker/out/trace.npz).
+# With the Rerun monitor (recording to docker/out/run.rrd):
+#   ETC_COSIM_MONITOR=1 docker compose -f docker/compose.yaml --profile monitor up --build \
+#     --exit-code-from plant
 name: etc-cosim
 
 x-role: &role
@@ -25,6 +28,8 @@ services:
     command: ["plant", "--scenario", "/app/scenarios/paper.toml", "--run-id", "docker",
               "--mode", "client", "--connect", "tcp/router:7447", "--no-pin",
               "--json", "/out/report.json", "--trace", "/out/trace.npz"]
+    environment:
+      ETC_COSIM_MONITOR: ${ETC_COSIM_MONITOR:-0}   # 1: wait for the monitor, send it the truth
     volumes:
       - ./out:/out
     healthcheck:
@@ -59,3 +64,12 @@ services:
       interval: 5s
       timeout: 4s
       start_period: 30s
+
+  monitor:                             # only listens; records the run for Rerun
+    <<: *role
+    profiles: ["monitor"]
+    command: ["monitor", "--scenario", "/app/scenarios/paper.toml", "--run-id", "docker",
+              "--mode", "client", "--connect", "tcp/router:7447", "--no-pin",
+              "--rerun-save", "/out/run.rrd"]
+    volumes:
+      - ./out:/out

@@ -85,3 +85,15 @@ def test_dockerfile_installs_every_package_runs_as_non_root_with_etc_cosim_entry
     cmd = re.search(r'^CMD \[(.*)\]$', DOCKERFILE, re.M)
     assert cmd
     _parser().parse_args([s.strip().strip('"') for s in cmd.group(1).split(",")])
+
+
+def test_the_monitor_sits_behind_a_profile_and_the_plant_can_wait_for_it():
+    mon = SERVICES["monitor"]
+    assert mon["profiles"] == ["monitor"]
+    a = _parser().parse_args(mon["command"])
+    assert a.command == "monitor" and a.run_id == _args("plant").run_id
+    assert a.connect == _args("plant").connect
+    mounts = [v.split(":")[1] for v in mon["volumes"]]
+    assert any(a.rerun_save.startswith(m + "/") for m in mounts)
+    assert SERVICES["plant"]["environment"]["ETC_COSIM_MONITOR"] == "${ETC_COSIM_MONITOR:-0}"
+    assert '".[rerun]"' in DOCKERFILE
