@@ -60,6 +60,9 @@ def _net_args(p: argparse.ArgumentParser, listen_default: list[str] | None) -> N
     p.add_argument("--lease-ms", type=int,
                    help="zenoh link lease: a hung peer is declared gone after this long "
                         "(zenoh's default is 10000)")
+    p.add_argument("--secure", metavar="DIR",
+                   help="mutual TLS with the certificates of `etc-cosim certs DIR` (implies "
+                        "--mode client: every flow passes the router's access control)")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -79,6 +82,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="zenoh's low-latency unicast transport (QoS off) on every process: "
                         "faster, but every session of the fabric must agree (see README)")
     r.add_argument("--lease-ms", type=int, help="zenoh link lease of every role (see the roles)")
+    r.add_argument("--secure", metavar="DIR",
+                   help="mutual TLS and the router's access control, certificates from DIR")
     r.add_argument("--run-timeout-s", type=float,
                    help="stop the run after this long (default 120 s + 5 x the duration)")
 
@@ -88,6 +93,14 @@ def _parser() -> argparse.ArgumentParser:
                     help="another router to link to (repeatable)")
     ro.add_argument("--lowlatency", action="store_true",
                     help="zenoh's low-latency unicast transport (QoS off); all sessions must agree")
+    ro.add_argument("--secure", metavar="DIR",
+                    help="mutual TLS, and a default-deny access control list that allows exactly "
+                         "the flows of every run")
+
+    ce = sub.add_parser("certs", help="create a private CA and a certificate per role")
+    ce.add_argument("dir", type=Path)
+    ce.add_argument("--san", action="append", default=[],
+                    help="another host name or address for every certificate (repeatable)")
 
     sw = sub.add_parser("sweep", help="run a scenario over a grid of loss, delay and seeds")
     _scenario_args(sw)
@@ -164,6 +177,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "router":
             return _router(args)
+        if args.command == "certs":
+            from common.certs import make_all
+
+            for path in make_all(args.dir, tuple(args.san)):
+                print(path)
+            return 0
         if args.command == "probe":
             return _probe(args)
         if args.command == "wire-report":
@@ -184,11 +203,14 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _router(args: argparse.Namespace) -> int:
+    from common.keys import access_control
     from common.roles import serve_router
     from common.transport import NetConfig
 
+    extra = {"access_control": access_control("*", 0)} if args.secure else {}
     return serve_router(NetConfig("router", tuple(args.listen), tuple(args.connect),
-                                  lowlatency=args.lowlatency))
+                                  lowlatency=args.lowlatency, extra=extra, secure=args.secure,
+                                  identity="router"))
 
 
 def _plot(args: argparse.Namespace) -> int:
@@ -273,7 +295,7 @@ def _run(args: argparse.Namespace, sc: Scenario) -> int:
     from common.launch import launch
 
     role_args = _passthrough(args, ("scenario", "overrides", "clock", "timeout_s", "apply_at",
-                                    "lowlatency", "lease_ms"))
+                                    "lowlatency", "lease_ms", "secure"))
     role_args += ["--run-id", sc.run.run_id]
     role_args += ["--no-pin"] if args.no_pin else ["--pin-cpu", str(args.pin_cpu)]
     if args.verbose:
@@ -284,7 +306,8 @@ def _run(args: argparse.Namespace, sc: Scenario) -> int:
     if monitor_args:
         plant_args.append("--monitor")
     timeout = args.run_timeout_s or 120.0 + 5.0 * sc.run.duration_s
-    return launch(role_args, plant_args, args.connect, timeout, args.lowlatency, monitor_args)
+    return launch(role_args, plant_args, args.connect, timeout, args.lowlatency, monitor_args,
+                  args.secure)
 
 
 def _passthrough(args: argparse.Namespace, names: tuple[str, ...]) -> list[str]:
@@ -309,10 +332,11 @@ def _role(args: argparse.Namespace, sc: Scenario) -> int:
     from common.roles import RoleOptions, serve_plant, serve_responder
     from common.transport import NetConfig, TransportError
 
-    listen = args.listen or (["tcp/127.0.0.1:0"] if args.mode == "peer" else [])
+    mode = "client" if args.secure else args.mode
+    listen = args.listen or (["tcp/127.0.0.1:0"] if mode == "peer" else [])
     extra = {"transport/link/tx/lease": args.lease_ms} if args.lease_ms else {}
-    net = NetConfig(args.mode, tuple(listen), tuple(args.connect), lowlatency=args.lowlatency,
-                    extra=extra)
+    net = NetConfig(mode, tuple(listen), tuple(args.connect), lowlatency=args.lowlatency,
+                    extra=extra, secure=args.secure, identity=args.command)
     if not 0.0 < args.apply_at < 1.0:
         raise ConfigError(f"--apply-at = {args.apply_at!r}: must be in (0, 1)")
     opts = RoleOptions(net, clock=args.clock, timeout_s=args.timeout_s, apply_at=args.apply_at,

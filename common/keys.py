@@ -77,3 +77,57 @@ class Keys:
 
     def sync(self, what: str) -> str:
         return f"{self.root}/sync/{what}"
+
+
+def access_control(run_id: str, n_joints: int) -> dict:
+    """The router's default-deny ACL for a run: exactly the flows of DESIGN.md section 3, by
+    certificate common name. Built from these keys, so it cannot drift from what the nodes use.
+
+    At the router, `ingress` is what a session sends in and `egress` what the router passes on;
+    a put needs both, and so does the declaration of the subscriber it is routed to (or the
+    publisher filters the put at its source).
+    """
+    k = Keys(run_id, n_joints)
+    flows = [  # (publisher, key expressions, subscribers)
+        ("plant", [k.measurement], ["observer", "monitor"]),
+        ("plant", [f"{k.root}/link/sample/*"], ["controller", "monitor"]),
+        ("plant", [k.truth, k.report, k.sync("end")], ["observer", "controller", "monitor"]),
+        ("observer", [k.estimate], ["plant", "monitor"]),
+        ("controller", [f"{k.root}/link/command/*", f"{k.root}/sync/nocommand/*"],
+         ["plant", "monitor"]),
+    ]
+    rules: list[dict] = []
+    policies: list[dict] = []
+
+    def allow(subject: str, messages: list[str], flow: str, key_exprs: list[str]) -> None:
+        rid = f"r{len(rules)}"
+        rules.append({"id": rid, "messages": messages, "flows": [flow], "permission": "allow",
+                      "key_exprs": key_exprs})
+        policies.append({"rules": [rid], "subjects": [subject]})
+
+    for pub, kes, subs in flows:
+        allow(pub, ["put"], "ingress", kes)
+        allow(pub, ["declare_subscriber"], "egress", kes)
+        for s in subs:
+            allow(s, ["put"], "egress", kes)
+            allow(s, ["declare_subscriber"], "ingress", kes)
+    # the monitor may subscribe to anything of a run and publish nothing
+    allow("monitor", ["declare_subscriber"], "ingress", [f"{k.root}/**"])
+    allow("monitor", ["put"], "egress", [f"{k.root}/**"])
+    roles = ["plant", "observer", "controller", "monitor"]
+    for r in roles:   # liveliness: each its own token, everyone sees all of the run's
+        allow(r, ["liveliness_token"], "ingress", [k.alive(r)])
+        allow(r, ["liveliness_token", "declare_liveliness_subscriber", "liveliness_query"],
+              "egress", [k.alive("*")])
+        allow(r, ["declare_liveliness_subscriber", "liveliness_query"], "ingress", [k.alive("*")])
+        allow(r, ["liveliness_token"], "egress", [k.alive("*")])
+    for r in ("observer", "controller"):   # the plant gathers their counters
+        allow(r, ["declare_queryable", "reply"], "ingress", [k.stats(r)])
+        allow(r, ["query"], "egress", [k.stats(r)])
+        allow("plant", ["query"], "ingress", [k.stats(r)])
+        allow("plant", ["declare_queryable", "reply"], "egress", [k.stats(r)])
+    subjects = [{"id": r, "cert_common_names": [r]} for r in roles]
+    for p in policies:
+        p["subjects"] = [p["subjects"][0]]
+    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
+            "policies": policies}

@@ -38,8 +38,10 @@ def _spawn(role: str, args: list[str], **kw: Any) -> Child:
     return Child(role, subprocess.Popen(cmd, start_new_session=True, **kw))
 
 
-def _start_router(endpoint: str, timeout_s: float, lowlatency: bool) -> Child:
-    args = ["--listen", endpoint, *(["--lowlatency"] if lowlatency else [])]
+def _start_router(endpoint: str, timeout_s: float, lowlatency: bool,
+                  secure: str | None = None) -> Child:
+    args = ["--listen", endpoint, *(["--lowlatency"] if lowlatency else []),
+            *(["--secure", secure] if secure else [])]
     router = _spawn("router", args, stdout=subprocess.PIPE, text=True)
     assert router.proc.stdout is not None
     ready, _, _ = select.select([router.proc.stdout], [], [], timeout_s)
@@ -64,7 +66,8 @@ def _stop_all(children: list[Child], grace_s: float) -> None:
 
 
 def launch(role_args: list[str], plant_args: list[str], connect: str | None,
-           run_timeout_s: float, lowlatency: bool, monitor_args: list[str] | None = None) -> int:
+           run_timeout_s: float, lowlatency: bool, monitor_args: list[str] | None = None,
+           secure: str | None = None) -> int:
     """Start (a router and) the roles, wait for the plant, stop everything; the plant's code."""
     interrupted = []
 
@@ -76,9 +79,10 @@ def launch(role_args: list[str], plant_args: list[str], connect: str | None,
     roles: list[Child] = []
     try:
         if connect is None:
-            connect = f"tcp/127.0.0.1:{free_port()}"
-            infra.append(_start_router(connect, timeout_s=30.0, lowlatency=lowlatency))
-        net = ["--connect", connect, "--listen", "tcp/127.0.0.1:0"]
+            connect = f"{'tls' if secure else 'tcp'}/127.0.0.1:{free_port()}"
+            infra.append(_start_router(connect, timeout_s=30.0, lowlatency=lowlatency,
+                                       secure=secure))
+        net = ["--connect", connect, *([] if secure else ["--listen", "tcp/127.0.0.1:0"])]
         if monitor_args:   # on another CPU than the roles: it must never slow them down
             infra.append(_spawn("monitor", [*_other_cpu(role_args), *net, *monitor_args]))
         for role in ROLES:

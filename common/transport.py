@@ -10,12 +10,14 @@ the end-of-run signal.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import logging
 import queue
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import zenoh
@@ -40,6 +42,8 @@ class NetConfig:
     multicast_scouting: bool = False
     lowlatency: bool = False
     extra: dict[str, Any] = field(default_factory=dict)   # any other zenoh config path -> value
+    secure: str | None = None              # a folder from `etc-cosim certs`: mutual TLS
+    identity: str = ""                     # whose certificate (the role) in that folder
 
 
 def zenoh_config(net: NetConfig) -> zenoh.Config:
@@ -54,6 +58,17 @@ def zenoh_config(net: NetConfig) -> zenoh.Config:
         settings["listen/endpoints"] = list(net.listen)
     if net.connect:
         settings["connect/endpoints"] = list(net.connect)
+    if net.secure:
+        d = Path(net.secure)
+        key, cert = str(d / f"{net.identity}.key"), str(d / f"{net.identity}.pem")
+        settings.update({
+            "transport/link/tls/root_ca_certificate": str(d / "ca.pem"),
+            "transport/link/tls/listen_private_key": key,
+            "transport/link/tls/listen_certificate": cert,
+            "transport/link/tls/connect_private_key": key,
+            "transport/link/tls/connect_certificate": cert,
+            "transport/link/tls/enable_mtls": True,
+        })
     if net.lowlatency:
         settings["transport/unicast/lowlatency"] = True
         settings["transport/unicast/qos/enabled"] = False
@@ -214,8 +229,7 @@ def token_present(net: NetConfig, key: str, timeout_s: float) -> bool:
 
 def run_router(net: NetConfig, stop: Callable[[], bool], ready: Callable[[], None]) -> None:
     """A Python session in router mode; returns when `stop()` says so."""
-    with open_session(NetConfig("router", net.listen, net.connect, net.multicast_scouting,
-                                net.lowlatency, net.extra)):
+    with open_session(dataclasses.replace(net, mode="router")):
         ready()
         while not stop():
             time.sleep(0.05)
