@@ -22,6 +22,7 @@ VARIANTS = {
     "default": [],                                  # every role pinned to CPU 0
     "lowlatency": ["--lowlatency"],
     "unpinned": ["--no-pin"],
+    "secure": ["--secure", "CERTS"],                # mutual TLS, client mode, the router's ACL
 }
 
 
@@ -45,6 +46,12 @@ def main() -> None:
     ap.add_argument("--variant", action="append", choices=list(VARIANTS))
     a = ap.parse_args()
     variants = a.variant or ["default"]
+    certs_dir = Path(tempfile.mkdtemp()) / "certs"
+    if "secure" in variants:
+        from common.certs import make_all
+
+        make_all(certs_dir)
+        VARIANTS["secure"] = ["--secure", str(certs_dir)]
     walls: dict[str, list[float]] = {"memory": [], **{v: [] for v in variants}}
     for i in range(a.runs):
         walls["memory"].append(run_once(["--transport", "memory"], a.duration_s))

@@ -97,6 +97,13 @@ def _parser() -> argparse.ArgumentParser:
                     help="mutual TLS, and a default-deny access control list that allows exactly "
                          "the flows of every run")
 
+    rc = sub.add_parser("router-config", help="write zenohd's config file for a secure router "
+                                              "(TLS, mutual authentication, the access control)")
+    rc.add_argument("--certs-dir", required=True,
+                    help="where the router will find the certificates (as it sees them)")
+    rc.add_argument("--listen", action="append", required=True, metavar="ENDPOINT")
+    rc.add_argument("--out", type=Path, required=True)
+
     ce = sub.add_parser("certs", help="create a private CA and a certificate per role")
     ce.add_argument("dir", type=Path)
     ce.add_argument("--san", action="append", default=[],
@@ -125,6 +132,7 @@ def _parser() -> argparse.ArgumentParser:
     pr.add_argument("--run-id", required=True)
     pr.add_argument("--connect", action="append", default=[], metavar="ENDPOINT", required=True)
     pr.add_argument("--timeout-s", type=float, default=2.0)
+    pr.add_argument("--secure", metavar="DIR", help="use the monitor's certificate from DIR")
 
     wr = sub.add_parser("wire-report", help="run a command and print the bytes and packets it put "
                                              "on the given interfaces")
@@ -177,6 +185,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "router":
             return _router(args)
+        if args.command == "router-config":
+            return _router_config(args)
         if args.command == "certs":
             from common.certs import make_all
 
@@ -271,13 +281,25 @@ def _wire_report(args: argparse.Namespace) -> int:
     return code
 
 
+def _router_config(args: argparse.Namespace) -> int:
+    from common.keys import access_control
+    from common.transport import NetConfig, config_file
+
+    net = NetConfig("router", tuple(args.listen), extra={"access_control": access_control("*", 0)},
+                    secure=args.certs_dir, identity="router")
+    args.out.write_text(json.dumps(config_file(net), indent=1) + "\n")
+    print(args.out)
+    return 0
+
+
 def _probe(args: argparse.Namespace) -> int:
     from common.keys import Keys
     from common.transport import NetConfig, TransportError, token_present
 
     key = Keys(args.run_id, 0).alive(args.role)
     try:
-        live = token_present(NetConfig("client", (), tuple(args.connect)), key, args.timeout_s)
+        net = NetConfig("client", (), tuple(args.connect), secure=args.secure, identity="monitor")
+        live = token_present(net, key, args.timeout_s)
     except TransportError as exc:
         print(f"etc-cosim probe: {exc}", file=sys.stderr)
         return 1

@@ -49,6 +49,16 @@ class NetConfig:
 def zenoh_config(net: NetConfig) -> zenoh.Config:
     """Map our settings onto zenoh's configuration, one `insert_json5` per setting."""
     conf = zenoh.Config()
+    for path, value in settings_of(net).items():
+        try:
+            conf.insert_json5(path, json.dumps(value))
+        except zenoh.ZError as exc:
+            raise TransportError(f"zenoh setting {path} = {value!r}: {exc}") from exc
+    return conf
+
+
+def settings_of(net: NetConfig) -> dict[str, Any]:
+    """Our settings as zenoh configuration paths and values."""
     settings: dict[str, Any] = {
         "mode": net.mode,
         "scouting/multicast/enabled": net.multicast_scouting,
@@ -72,12 +82,19 @@ def zenoh_config(net: NetConfig) -> zenoh.Config:
     if net.lowlatency:
         settings["transport/unicast/lowlatency"] = True
         settings["transport/unicast/qos/enabled"] = False
-    for path, value in settings.items():
-        try:
-            conf.insert_json5(path, json.dumps(value))
-        except zenoh.ZError as exc:
-            raise TransportError(f"zenoh setting {path} = {value!r}: {exc}") from exc
-    return conf
+    return settings
+
+
+def config_file(net: NetConfig) -> dict[str, Any]:
+    """The same settings as one nested config document, for zenohd's `-c FILE`."""
+    doc: dict[str, Any] = {}
+    for path, value in settings_of(net).items():
+        node = doc
+        *parents, leaf = path.split("/")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = value
+    return doc
 
 
 def open_session(net: NetConfig) -> zenoh.Session:

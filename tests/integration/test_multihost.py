@@ -19,7 +19,7 @@ import pytest
 import yaml
 from helpers import assert_bitwise_equal, counters
 
-from common import config, wire
+from common import certs, config, wire
 from common.run import run_memory
 
 ROOT = Path(__file__).parents[2]
@@ -69,7 +69,7 @@ def _in(host: str, args: list[str], **kw) -> subprocess.Popen:
 def _compose_command(service: str, router: str, out: Path, extra: list[str]) -> list[str]:
     """The service's command from compose.yaml, with this machine's paths and the router's
     address on the host's own link."""
-    swap = {"tcp/router:7447": router,
+    swap = {"tls/router:7447": router, "/certs": str(out.parent / "certs"),
             "/app/scenarios/paper.toml": str(ROOT / "scenarios" / "paper.toml"),
             "/out/report.json": str(out / "report.json"),
             "/out/trace.npz": str(out / "trace.npz")}
@@ -79,13 +79,17 @@ def _compose_command(service: str, router: str, out: Path, extra: list[str]) -> 
 def _run_three_hosts(out: Path, extra: list[str]) -> dict[str, dict[str, int]]:
     """One run across the namespaces; the wire counters of both fabric links during it."""
     out.mkdir(parents=True, exist_ok=True)
-    listen = [a for *_, faddr in LINKS for a in ("--listen", f"tcp/{faddr}:{PORT}")]
-    router = _in("fabric", ["router", *listen], stdout=subprocess.PIPE, text=True)
+    pki = out.parent / "certs"
+    if not pki.exists():   # the compose file's secure default, for these addresses
+        certs.make_all(pki, sans=tuple(faddr for *_, faddr in LINKS))
+    listen = [a for *_, faddr in LINKS for a in ("--listen", f"tls/{faddr}:{PORT}")]
+    router = _in("fabric", ["router", *listen, "--secure", str(pki)], stdout=subprocess.PIPE,
+                 text=True)
     try:
         assert router.stdout is not None and router.stdout.readline().startswith("router ready")
         ifaces = [wire.Interface(fif, NS["fabric"]) for _, _, _, fif, _ in LINKS]
         before = [wire.read(i) for i in ifaces]
-        at = {host: f"tcp/{faddr}:{PORT}" for host, _, _, _, faddr in LINKS}
+        at = {host: f"tls/{faddr}:{PORT}" for host, _, _, _, faddr in LINKS}
         procs = [_in("robot", _compose_command("observer", at["robot"], out, extra)),
                  _in("remote", _compose_command("controller", at["remote"], out, extra))]
         plant = _in("robot", [*_compose_command("plant", at["robot"], out, extra), "--quiet"],

@@ -40,16 +40,41 @@ def test_each_role_service_runs_that_subcommand_with_real_flags(role):
 
 
 def test_roles_agree_on_run_id_scenario_and_router_endpoint():
-    listen = SERVICES["router"]["command"][SERVICES["router"]["command"].index("--listen") + 1]
-    port = listen.rsplit(":", 1)[1]
+    port = SERVICES["router"]["ports"][0].split(":")[1]
     for role in ROLE_NAMES:
         a = _args(role)
         assert a.run_id == "docker"
-        assert a.connect == [f"tcp/router:{port}"]
+        assert a.connect == [f"tls/router:{port}"]
         assert a.mode == "client"            # containers reach each other through the router
         assert a.scenario == Path("/app/scenarios/paper.toml")
         assert (ROOT / "scenarios" / a.scenario.name).exists()
         assert "COPY scenarios/ scenarios/" in DOCKERFILE and "WORKDIR /app" in DOCKERFILE
+
+
+def test_secure_by_default_with_certificates_from_a_volume():
+    router = SERVICES["router"]
+    assert router["command"] == ["-c", "/certs/router.json5"]
+    assert "./certs:/certs:ro" in router["volumes"]
+    for role in (*ROLE_NAMES, "monitor"):
+        a = _parser().parse_args(SERVICES[role]["command"])
+        assert a.secure == "/certs", role
+        assert "./certs:/certs:ro" in SERVICES[role]["volumes"], role
+        assert all(c.startswith("tls/") for c in a.connect), role
+
+
+def test_the_router_config_the_compose_file_expects_is_what_router_config_writes(tmp_path):
+    out = tmp_path / "router.json5"
+    _parser().parse_args(["router-config", "--certs-dir", "/certs", "--listen",
+                          "tls/0.0.0.0:7447", "--out", str(out)])   # the documented command
+    from common.cli import main
+    assert main(["router-config", "--certs-dir", "/certs", "--listen", "tls/0.0.0.0:7447",
+                 "--out", str(out)]) == 0
+    import json
+    doc = json.loads(out.read_text())
+    assert doc["mode"] == "router" and doc["listen"]["endpoints"] == ["tls/0.0.0.0:7447"]
+    assert doc["transport"]["link"]["tls"]["enable_mtls"] is True
+    assert doc["transport"]["link"]["tls"]["listen_certificate"] == "/certs/router.pem"
+    assert doc["access_control"]["default_permission"] == "deny"
 
 
 def test_plant_and_observer_share_one_network_namespace_and_the_controller_has_its_own():
@@ -72,7 +97,7 @@ def test_healthchecks_probe_that_roles_liveliness_token(role):
     assert test[:2] == ["CMD", "etc-cosim"]
     a = _parser().parse_args(test[2:])
     assert a.command == "probe" and a.role == role and a.run_id == _args(role).run_id
-    assert a.connect == _args(role).connect
+    assert a.connect == _args(role).connect and a.secure == "/certs"
 
 
 def test_dockerfile_installs_every_package_runs_as_non_root_with_etc_cosim_entrypoint():
