@@ -6,6 +6,7 @@ import json
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -58,3 +59,25 @@ def counters(rep: dict) -> dict:
     return {"samples": rep["samples"], "triggers": rep["triggers"],
             "links": {name: {k: v for k, v in link.items()}
                       for name, link in rep["links"].items()}}
+
+
+def role(name: str, router: Router, *args: str, **kw) -> subprocess.Popen:
+    """A role process connected to `router`."""
+    return subprocess.Popen([*CLI, name, "--connect", router.endpoint, *args], **kw)
+
+
+def tokens(router: Router, run_id: str) -> set[str]:
+    """The roles holding a liveliness token in run `run_id`."""
+    from common.transport import NetConfig, open_session
+
+    with open_session(NetConfig("client", (), (router.endpoint,))) as s:
+        replies = s.liveliness().get(f"etc/{run_id}/alive/*", timeout=2.0)
+        return {str(r.ok.key_expr).rsplit("/", 1)[-1] for r in replies if r.ok is not None}
+
+
+def wait_for_token(router: Router, run_id: str, node: str, present: bool = True,
+                   timeout_s: float = 60) -> None:
+    deadline = time.monotonic() + timeout_s
+    while (node in tokens(router, run_id)) != present:
+        assert time.monotonic() < deadline, f"{node} token on {run_id}: wanted {present}"
+        time.sleep(0.05)

@@ -10,26 +10,8 @@ import time
 
 import numpy as np
 import pytest
-from helpers import CLI, Router
-
-from common.transport import NetConfig, open_session
-
-
-def _role(name: str, router: Router, *args: str, **kw) -> subprocess.Popen:
-    return subprocess.Popen([*CLI, name, "--connect", router.endpoint, *args], **kw)
-
-
-def _tokens(router: Router, run_id: str) -> set[str]:
-    with open_session(NetConfig("client", (), (router.endpoint,))) as s:
-        replies = s.liveliness().get(f"etc/{run_id}/alive/*", timeout=2.0)
-        return {str(r.ok.key_expr).rsplit("/", 1)[-1] for r in replies if r.ok is not None}
-
-
-def _wait_for(router: Router, run_id: str, node: str, present: bool = True) -> None:
-    deadline = time.monotonic() + 60
-    while (node in _tokens(router, run_id)) != present:
-        assert time.monotonic() < deadline, f"{node} token on {run_id}: wanted {present}"
-        time.sleep(0.05)
+from helpers import role as _role
+from helpers import wait_for_token as _wait_for
 
 
 @pytest.mark.parametrize("policy", ["hold", "gravity"])

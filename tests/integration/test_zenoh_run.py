@@ -11,7 +11,17 @@ from collections import Counter
 
 import pytest
 import zenoh
-from helpers import CLI, Router, assert_bitwise_equal, cli, counters, load_run
+from helpers import (
+    CLI,
+    Router,
+    assert_bitwise_equal,
+    cli,
+    counters,
+    load_run,
+    role,
+    tokens,
+    wait_for_token,
+)
 
 from common import config
 from common.run import run_memory
@@ -132,8 +142,7 @@ def test_realtime_run_paces_on_the_wall_clock_and_reports_its_misses(tmp_path):
 
 
 def _role(name: str, router: Router, *args: str) -> subprocess.Popen:
-    return subprocess.Popen([*CLI, name, "--connect", router.endpoint, *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return role(name, router, *args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def test_roles_started_by_hand_run_and_report_like_run(tmp_path, router):
@@ -158,27 +167,14 @@ def test_sigterm_to_run_stops_every_role_and_still_writes_the_report(tmp_path, r
                             "--set", "run.duration_s=40", "--quiet",
                             "--json", str(tmp_path / "t.json")],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    _wait_for_token(router, "term", "plant")
+    wait_for_token(router, "term", "plant")
     time.sleep(0.3)
     run.send_signal(signal.SIGTERM)
     _, err = run.communicate(timeout=60)
     assert run.returncode == 1, err
     rep = json.loads((tmp_path / "t.json").read_text())
     assert 0 < rep["samples"][0] < 40_000
-    assert _tokens(router, "term") == set()   # every role has left
-
-
-def _tokens(router: Router, run_id: str) -> set[str]:
-    with open_session(NetConfig("client", (), (router.endpoint,))) as s:
-        replies = s.liveliness().get(f"etc/{run_id}/alive/*", timeout=2.0)
-        return {str(r.ok.key_expr).rsplit("/", 1)[-1] for r in replies if r.ok is not None}
-
-
-def _wait_for_token(router: Router, run_id: str, node: str, timeout_s: float = 60) -> None:
-    deadline = time.monotonic() + timeout_s
-    while node not in _tokens(router, run_id):
-        assert time.monotonic() < deadline, f"no {node} token on {run_id}"
-        time.sleep(0.05)
+    assert tokens(router, "term") == set()   # every role has left
 
 
 def test_run_fails_clearly_when_a_role_cannot_start(tmp_path):
@@ -192,10 +188,10 @@ def test_probe_reports_each_live_role_for_container_healthchecks(tmp_path, route
                             "--set", "run.duration_s=40", "--quiet"],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        _wait_for_token(router, "probed", "plant")
-        for role in ("plant", "observer", "controller"):
-            res = cli("probe", "--role", role, "--run-id", "probed", "--connect", router.endpoint)
-            assert f"{role} of probed: live" in res.stdout
+        wait_for_token(router, "probed", "plant")
+        for name in ("plant", "observer", "controller"):
+            res = cli("probe", "--role", name, "--run-id", "probed", "--connect", router.endpoint)
+            assert f"{name} of probed: live" in res.stdout
         res = cli("probe", "--role", "plant", "--run-id", "elsewhere", "--connect",
                   router.endpoint, check=False)
         assert res.returncode == 1 and "not live" in res.stdout
