@@ -112,15 +112,22 @@ def serve_monitor(sc: Scenario, opts: RoleOptions, sink: dict[str, Any]) -> int:
         fabric = stop.fabric = Fabric(session, keys, "monitor")
         fabric.subscribe([f"{keys.root}/**"])
         fabric.announce(opts.startup_timeout_s)
+        ending_by: float | None = None   # after the end, other publishers' last messages may lag
         while not stop.flag:
-            item = fabric.next(None)
-            assert item is not None
+            if ending_by is not None and (final is None or _counts_agree(recorder.counts, final)
+                                          or time.monotonic() > ending_by):
+                break
+            item = fabric.next(None if ending_by is None
+                               else max(0.0, ending_by - time.monotonic()))
+            if item is None:
+                continue
             tag, key, value = item
             if tag != DATA:
                 fabric.track(item)
                 continue
             if key == keys.sync("end"):   # on the same subscriber as the report: after it
-                break
+                ending_by = time.monotonic() + 5.0
+                continue
             if key == keys.report:
                 with contextlib.suppress(SchemaError):
                     final = decode_report(value)
