@@ -65,8 +65,7 @@ class Endpoint:
         link, joint = route
         try:
             msg = self.codec.decode(link, payload, joint)
-            model = self.impair.get(link)
-            if model is not None:
+            if self.impair and (model := self.impair.get(link)) is not None:
                 return self._impaired(model, link, msg, len(payload))
             outs = self.node.handle(link, msg)
             if self.observe is not None:
