@@ -21,7 +21,7 @@ import rerun.blueprint as rrb
 
 from common.arm import PlanarChain, Vec
 from common.keys import COMMAND, ESTIMATE, MEASUREMENT, SAMPLE
-from common.messages import Estimate, Measurement, Sample
+from common.messages import Estimate, Measurement, Message, Sample, Truth
 
 BATCH_SAMPLES = 2000
 SIM_TIME, SAMPLE_INDEX = "sim_time", "sample"
@@ -75,7 +75,9 @@ class Recorder:
         self.rows: dict[str, list[tuple[int, float]]] = defaultdict(list)   # path -> (k, value)
         self.counts: dict[str, list[int]] = defaultdict(lambda: [0, 0])     # link -> msgs, bytes
         self._last_event: dict[str, int] = {}
-        self._sent_per_sample: dict[str, int] = defaultdict(int)
+        self._bytes_at_last_rate: dict[str, int] = defaultdict(int)
+        self._w: dict[int, Vec] = {}        # w and w_hat of a sample meet whichever comes first
+        self._w_hat: dict[int, Vec] = {}
         self._arm_rows: list[tuple[int, list[tuple[float, float]], tuple[float, float]]] = []
         self._desired: list[tuple[int, tuple[float, float]]] = []
         self._flushed_k = -1
@@ -88,10 +90,19 @@ class Recorder:
                 rec.log(f"events/{name}/{j + 1}",
                         rr.SeriesPoints(names=f"{name} {j + 1}", marker_sizes=2.0), static=True)
 
-    def heard(self, link: str, nbytes: int) -> None:
+    def hear(self, link: str, msg: Message, nbytes: int) -> None:
+        """Count one decoded message of `link` and record what it says."""
         c = self.counts[link]
         c[0] += 1
         c[1] += nbytes
+        if type(msg) is Measurement:
+            self.measurement(msg)
+        elif type(msg) is Estimate:
+            self.estimate(msg)
+        elif type(msg) is Sample:
+            self.sample(msg)
+        elif type(msg) is Truth:
+            self.truth(msg)
 
     def measurement(self, m: Measurement) -> None:
         for j in range(self.n):
@@ -104,9 +115,9 @@ class Recorder:
         if m.k % 100 == 99:   # bytes per second over the last 0.1 s of sim time
             for link in (MEASUREMENT, ESTIMATE, SAMPLE, COMMAND):
                 b = self.counts[link][1]
-                prev = self._sent_per_sample.get(link, 0)
+                prev = self._bytes_at_last_rate[link]
                 self.rows[f"links/{link}/bytes_per_s"].append((m.k, (b - prev) / (100 * self.h)))
-                self._sent_per_sample[link] = b
+                self._bytes_at_last_rate[link] = b
         if m.k - self._flushed_k >= BATCH_SAMPLES:
             self.flush()
             self._flushed_k = m.k
@@ -114,6 +125,11 @@ class Recorder:
     def estimate(self, e: Estimate) -> None:
         for j in range(self.n):
             self.rows[f"joint/{j + 1}/w_hat"].append((e.k, e.w_hat[j]))
+        w = self._w.pop(e.k, None)
+        if w is None:
+            self._w_hat[e.k] = e.w_hat
+        else:
+            self._estimation_error(e.k, w, e.w_hat)
 
     def sample(self, s: Sample) -> None:
         for name, fired in (("etm_p", s.etm_p), ("etm_nu", s.etm_nu)):
@@ -123,13 +139,18 @@ class Recorder:
                 self.rows[path].append((s.k, (s.k - last) * self.h if last is not None else 0.0))
                 self._last_event[path] = s.k
 
-    def truth(self, k: int, x_d: Vec, e_p: Vec, e_nu: Vec, w: Vec, tau: Vec) -> None:
+    def truth(self, t: Truth) -> None:
         for j in range(self.n):
-            for name, v in (("x_d", x_d), ("e_p", e_p), ("e_nu", e_nu), ("w", w), ("tau", tau)):
-                self.rows[f"joint/{j + 1}/{name}"].append((k, v[j]))
-        self._desired.append((k, self.arm.tip(x_d)))
+            for name in ("x_d", "e_p", "e_nu", "w", "tau"):
+                self.rows[f"joint/{j + 1}/{name}"].append((t.k, getattr(t, name)[j]))
+        self._desired.append((t.k, self.arm.tip(t.x_d)))
+        w_hat = self._w_hat.pop(t.k, None)
+        if w_hat is None:
+            self._w[t.k] = t.w
+        else:
+            self._estimation_error(t.k, t.w, w_hat)
 
-    def estimation_error(self, k: int, w: Vec, w_hat: Vec) -> None:
+    def _estimation_error(self, k: int, w: Vec, w_hat: Vec) -> None:
         for j in range(self.n):
             self.rows[f"joint/{j + 1}/w_err"].append((k, abs(w[j] - w_hat[j])))
 

@@ -23,7 +23,6 @@ from common.arm import PlanarChain
 from common.config import Scenario
 from common.endpoint import Endpoint, Node
 from common.keys import COMMAND, NOCOMMAND, Keys
-from common.messages import Estimate, Measurement, Sample, Truth
 from common.schema import (
     Codec,
     SchemaError,
@@ -99,14 +98,13 @@ def serve_monitor(sc: Scenario, opts: RoleOptions, sink: dict[str, Any]) -> int:
     """Listen to the whole run, record it in Rerun, and recount every link."""
     from common import monitor  # rerun is imported only by the monitor
 
+    _pin(opts.pin_cpu)
     stop = _Stop()
     n = sc.arm.n_joints
     keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
     arm = PlanarChain(build.arm_params(sc))
     rec = monitor.open_recording(sc.run.run_id, **sink)
     recorder = monitor.Recorder(rec, n, sc.run.period_s, arm)
-    w_hat: dict[int, tuple[float, ...]] = {}   # estimates and truths meet whichever is first
-    truths: dict[int, Truth] = {}
     final: dict[str, Any] | None = None
     with open_session(opts.net) as session:
         fabric = stop.fabric = Fabric(session, keys, "monitor")
@@ -136,29 +134,8 @@ def serve_monitor(sc: Scenario, opts: RoleOptions, sink: dict[str, Any]) -> int:
             if route is None:
                 continue
             link, joint = route
-            try:
-                msg = codec.decode(link, value, joint)
-            except SchemaError:
-                continue
-            recorder.heard(link, len(value))
-            if type(msg) is Measurement:
-                recorder.measurement(msg)
-            elif type(msg) is Estimate:
-                recorder.estimate(msg)
-                t = truths.pop(msg.k, None)
-                if t is None:
-                    w_hat[msg.k] = msg.w_hat
-                else:
-                    recorder.estimation_error(msg.k, t.w, msg.w_hat)
-            elif type(msg) is Sample:
-                recorder.sample(msg)
-            elif type(msg) is Truth:
-                recorder.truth(msg.k, msg.x_d, msg.e_p, msg.e_nu, msg.w, msg.tau)
-                wh = w_hat.pop(msg.k, None)
-                if wh is None:
-                    truths[msg.k] = msg
-                else:
-                    recorder.estimation_error(msg.k, msg.w, wh)
+            with contextlib.suppress(SchemaError):   # what the nodes refuse, we do not record
+                recorder.hear(link, codec.decode(link, value, joint), len(value))
         recorder.flush()
         fabric.close()
     rec.flush()

@@ -61,10 +61,9 @@ class PlantNode:
         self._outstanding = [0] * n                # samples sent and not yet answered, per joint
         # commands in virtual flight: (due sample, joint, seq, command); delays of both links
         self._pending: list[tuple[int, int, int, Command]] = []
-        self._delay = [m for link, m in build.impairments(sc, (SAMPLE, COMMAND)).items()
-                       if lockstep and (getattr(sc.impair, link).delay_ms
-                                        or getattr(sc.impair, link).jitter_ms)]
-        # (on a wall clock the receiving endpoints hold delayed messages instead)
+        # on a wall clock the receiving endpoints hold delayed messages instead
+        self._delay = [m for m in build.impairments(sc, (SAMPLE, COMMAND)).values()
+                       if lockstep and (m.cfg.delay_ms or m.cfg.jitter_ms)]
         self._last_applied = [-1] * n
         self.resend_after = sc.trigger.resend_after
         self._unanswered_since: list[int | None] = [None] * n   # oldest sample awaiting its command
