@@ -7,17 +7,16 @@ from __future__ import annotations
 
 import timeit
 
-from common import build, config
-from common.keys import Keys
-from common.messages import Estimate, Measurement
-from common.schema import Codec
-from observer.node import ObserverNode
-from plant.node import PlantNode
+from etc_cosim import config
+from etc_cosim.protocol import Estimate, Measurement
+from etc_cosim.shell import wiring
+from etc_cosim.wire.keys import Keys
+from etc_cosim.wire.schema import Codec
 
 
 def main() -> None:
     sc = config.load()
-    plant, obs = PlantNode(sc), ObserverNode(sc)
+    plant, obs = wiring.plant(sc), wiring.observer(sc)
     codec, keys = Codec("default", 2), Keys("default", 2)
     q, qd, tau, w = (0.1, 0.2), (0.3, -0.1), (5.0, 1.0), (0.01, 0.02)
     meas = Measurement(7, 0.007, q, qd, (1.0, 2.0), tau)
@@ -25,7 +24,7 @@ def main() -> None:
     meas_b, est_b = codec.encode(meas), codec.encode(est)
     act = plant.actuator
     fxo = obs.fxo
-    traj = build.trajectory(sc)
+    traj = wiring.trajectory(sc)
     pieces = {
         "plant RK4 step (4 x accel)": lambda: plant.arm.step(0.1, q, qd, tau, 1e-3, 1),
         "plant accel (measured q'')": lambda: plant.arm.accel(0.1, q, qd, tau),

@@ -18,9 +18,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from common.launch import free_port
+from etc_cosim.shell.launch import free_port
 
-CLI = [sys.executable, "-m", "common.cli"]
+CLI = [sys.executable, "-m", "etc_cosim.shell.cli"]
 
 
 def fleet(n: int, duration_s: float, endpoint: str, tmp: Path) -> tuple[float, list[float]]:

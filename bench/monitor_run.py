@@ -12,15 +12,16 @@ import json
 import os
 import statistics
 import subprocess
-import sys
 import tempfile
 from pathlib import Path
+
+from etc_cosim.shell.launch import ETC_COSIM
 
 
 def run_once(tmp: Path, duration_s: float, save: bool) -> tuple[float, int | None]:
     out, rrd = tmp / "r.json", tmp / "r.rrd"
     args = ["--rerun-save", str(rrd)] if save else []
-    subprocess.run([sys.executable, "-m", "common.cli", "run", *args, "--set",
+    subprocess.run([*ETC_COSIM, "run", *args, "--set",
                     f"run.duration_s={duration_s}", "--quiet", "--json", str(out)],
                    check=True, timeout=900, stdout=subprocess.DEVNULL,
                    env={**os.environ, "HOME": str(tmp)})

@@ -14,8 +14,8 @@ import pstats
 import statistics
 import time
 
-from common import config
-from common.run import run_memory
+from etc_cosim import config
+from etc_cosim.shell.reference import run_memory
 
 
 def main() -> None:

@@ -14,9 +14,10 @@ import json
 import math
 import statistics
 import subprocess
-import sys
 import tempfile
 from pathlib import Path
+
+from etc_cosim.shell.launch import ETC_COSIM
 
 VARIANTS = {
     "default": [],                                  # every role pinned to CPU 0
@@ -30,7 +31,7 @@ def run_once(args: list[str], duration_s: float) -> float:
     """The plant's wall time, or NaN (printed, and left out of the median) if the run failed."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "r.json"
-        res = subprocess.run([sys.executable, "-m", "common.cli", "run", *args, "--set",
+        res = subprocess.run([*ETC_COSIM, "run", *args, "--set",
                               f"run.duration_s={duration_s}", "--quiet", "--json", str(out)],
                              timeout=600, capture_output=True, text=True)
         if res.returncode != 0:
@@ -48,7 +49,7 @@ def main() -> None:
     variants = a.variant or ["default"]
     certs_dir = Path(tempfile.mkdtemp()) / "certs"
     if "secure" in variants:
-        from common.certs import make_all
+        from etc_cosim.security.certs import make_all
 
         make_all(certs_dir)
         VARIANTS["secure"] = ["--secure", str(certs_dir)]

@@ -6,44 +6,56 @@ ETM-nu fires. It keeps no clock: it is purely reactive.
 
 from __future__ import annotations
 
-from common import build
-from common.config import Scenario
-from common.endpoint import Out
-from common.keys import COMMAND, NOCOMMAND, SAMPLE
-from common.laws import phi
-from common.messages import Command, Message, NoCommand, Rejected, Sample
+from etc_cosim.core.laws import LawGains, phi
+from etc_cosim.core.trajectory import SumOfSines
+from etc_cosim.protocol import (
+    COMMAND,
+    CONTROLLER,
+    NOCOMMAND,
+    SAMPLE,
+    Command,
+    Message,
+    NoCommand,
+    Out,
+    Rejected,
+    Sample,
+)
 
 
 class ControllerNode:
-    name: str = "controller"
+    name: str = CONTROLLER
     subscriptions: tuple[str, ...] = (SAMPLE,)
     publications: tuple[str, ...] = (COMMAND, NOCOMMAND)
 
-    def __init__(self, sc: Scenario):
-        n = sc.arm.n_joints
-        self.traj = build.trajectory(sc)
-        self.gp, self.gv = build.position_gains(sc), build.velocity_gains(sc)
-        self._phi_p = [0.0] * n
-        self._next_seq = [0] * n
+    def __init__(self, traj: SumOfSines, gains_p: LawGains, gains_nu: LawGains, n_joints: int):
+        self.traj, self.gp, self.gv = traj, gains_p, gains_nu
+        self._phi_p = [0.0] * n_joints
+        self._next_seq = [0] * n_joints
 
     def start(self) -> list[Out]:
         return []
 
     def lost(self, link: str, msg: Message) -> list[Out]:
         """A sample lost on its way: tell the lockstep no command will come (sync channel)."""
-        assert type(msg) is Sample
-        return [(NOCOMMAND, msg.joint, NoCommand(msg.k, msg.seq, msg.joint))]
+        s = _sample(link, msg)
+        return [(NOCOMMAND, s.joint, NoCommand(s.k, s.seq, s.joint))]
 
     def handle(self, link: str, msg: Message) -> list[Out]:
-        assert type(msg) is Sample
-        j = msg.joint
-        if msg.seq < self._next_seq[j]:
-            raise Rejected("stale", f"sample seq {msg.seq} of joint {j} already answered")
-        self._next_seq[j] = msg.seq + 1
-        xd, vd, _ = self.traj.at(msg.t)
+        s = _sample(link, msg)
+        j = s.joint
+        if s.seq < self._next_seq[j]:
+            raise Rejected("stale", f"sample seq {s.seq} of joint {j} already answered")
+        self._next_seq[j] = s.seq + 1
+        xd, vd, _ = self.traj.at(s.t)
         phi_p = u_nu = None
-        if msg.etm_p:
-            phi_p = self._phi_p[j] = phi(msg.q - xd[j], self.gp)          # in (26)
-        if msg.etm_nu:
-            u_nu = phi(msg.qd - (vd[j] + self._phi_p[j]), self.gv)        # in (36)
-        return [(COMMAND, j, Command(msg.k, msg.seq, j, phi_p, u_nu))]
+        if s.etm_p:
+            phi_p = self._phi_p[j] = phi(s.q - xd[j], self.gp)          # in (26)
+        if s.etm_nu:
+            u_nu = phi(s.qd - (vd[j] + self._phi_p[j]), self.gv)        # in (36)
+        return [(COMMAND, j, Command(s.k, s.seq, j, phi_p, u_nu))]
+
+
+def _sample(link: str, msg: Message) -> Sample:
+    if type(msg) is not Sample:
+        raise Rejected("kind", f"{type(msg).__name__} on the {link} link")
+    return msg

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from common.arm import ArmModel, Mat, Vec, matvec, solve
-from common.laws import sig
+from etc_cosim.core.arm import ArmModel, Mat, Vec, matvec, solve
+from etc_cosim.core.laws import sig
 
 
 @dataclass(frozen=True)

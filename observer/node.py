@@ -2,24 +2,26 @@
 
 from __future__ import annotations
 
-from common import build
-from common.config import Scenario
-from common.endpoint import Out
-from common.keys import ESTIMATE, MEASUREMENT
-from common.messages import Estimate, Measurement, Message, Rejected
-from observer.fxo import FixedTimeObserver, ObserverGains
+from etc_cosim.observer.fxo import FixedTimeObserver
+from etc_cosim.protocol import (
+    ESTIMATE,
+    MEASUREMENT,
+    OBSERVER,
+    Estimate,
+    Measurement,
+    Message,
+    Out,
+    Rejected,
+)
 
 
 class ObserverNode:
-    name: str = "observer"
+    name: str = OBSERVER
     subscriptions: tuple[str, ...] = (MEASUREMENT,)
     publications: tuple[str, ...] = (ESTIMATE,)
 
-    def __init__(self, sc: Scenario):
-        o = sc.observer
-        gains = ObserverGains(o.lambda1, o.lambda2, o.eps1, o.eps1p, o.eps1pp, o.eps2, o.eps2p,
-                              o.eps2pp, o.gamma)
-        self.fxo = FixedTimeObserver(build.arm_model(sc), gains, sc.run.period_s, o.chi1_update)
+    def __init__(self, fxo: FixedTimeObserver):
+        self.fxo = fxo
         self._next_k: int | None = None   # the first measurement sets it: one may join mid-run
 
     def start(self) -> list[Out]:
@@ -29,7 +31,8 @@ class ObserverNode:
         return []   # the plant-side bus is not impaired: never called
 
     def handle(self, link: str, msg: Message) -> list[Out]:
-        assert type(msg) is Measurement
+        if type(msg) is not Measurement:
+            raise Rejected("kind", f"{type(msg).__name__} on the {link} link")
         if self._next_k is not None and msg.k != self._next_k:
             raise Rejected("stale", f"measurement k = {msg.k}, expected {self._next_k}")
         self._next_k = msg.k + 1

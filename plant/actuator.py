@@ -12,8 +12,8 @@ instead, which brings the velocity loop on track at once at the price of one lar
 
 from __future__ import annotations
 
-from common.arm import ArmModel, Vec, matvec
-from common.trajectory import SumOfSines
+from etc_cosim.core.arm import ArmModel, Vec, matvec
+from etc_cosim.core.trajectory import SumOfSines
 
 
 class Actuator:

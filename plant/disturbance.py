@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from common.arm import Mat, Vec, tmatvec
+from etc_cosim.core.arm import Mat, Vec, tmatvec
 
 
 class Disturbance:

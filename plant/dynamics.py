@@ -9,8 +9,8 @@ accelerometer at the joints would read.
 
 from __future__ import annotations
 
-from common.arm import ArmModel, Vec, solve
-from plant.disturbance import Disturbance
+from etc_cosim.core.arm import ArmModel, Vec, solve
+from etc_cosim.plant.disturbance import Disturbance
 
 
 class TrueArm:

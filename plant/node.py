@@ -10,46 +10,77 @@ they arrive.
 
 from __future__ import annotations
 
-from common import build
-from common.config import Scenario
-from common.endpoint import Out
-from common.keys import COMMAND, ESTIMATE, MEASUREMENT, NOCOMMAND, SAMPLE, TRUTH
-from common.messages import (
+from collections.abc import Callable
+
+from etc_cosim.core.arm import Vec
+from etc_cosim.plant.actuator import Actuator
+from etc_cosim.plant.dynamics import TrueArm
+from etc_cosim.plant.sensor import Sensor
+from etc_cosim.plant.trace import Trace
+from etc_cosim.protocol import (
+    COMMAND,
+    CONTROLLER,
+    ESTIMATE,
+    MEASUREMENT,
+    NOCOMMAND,
+    OBSERVER,
+    PLANT,
+    SAMPLE,
+    TRUTH,
     Command,
     Estimate,
     Measurement,
     Message,
     NoCommand,
+    Out,
     Rejected,
     Sample,
     Truth,
 )
-from plant.actuator import Actuator
-from plant.disturbance import Disturbance
-from plant.dynamics import TrueArm
-from plant.sensor import Sensor
-from plant.trace import Trace
+
+SAFE_POLICIES = ("hold", "gravity")
 
 
 class PlantNode:
-    name: str = "plant"
+    """The arm, sensor and servo of one run.
+
+    Parameters
+    ----------
+    arm, sensor, actuator
+        The true arm (3), the sensor with both triggers, the servo (36).
+    period_s, substeps, samples
+        h, RK4 steps per sample, and how many samples the run has.
+    q0, qd0
+        The initial state.
+    lockstep
+        Virtual time (the plant waits for every answer) or a wall-clock driver calling `tick`.
+    truth
+        Publish ground truth for a monitor.
+    resend_after
+        Re-sample a joint whose command has not been applied this many samples later (0: off).
+    on_controller_loss
+        The servo's policy while the controller is away: "hold" or "gravity".
+    command_delay
+        Lockstep only: whole samples that the sample of (joint, seq) and its command spend on
+        the two gated links together; None when neither link delays.
+    """
+
+    name: str = PLANT
     subscriptions: tuple[str, ...] = (ESTIMATE, COMMAND, NOCOMMAND)
     publications: tuple[str, ...] = (MEASUREMENT, SAMPLE)
 
-    def __init__(self, sc: Scenario, lockstep: bool = True, truth: bool = False):
-        n, d = sc.arm.n_joints, sc.disturbance
-        model = build.arm_model(sc)
-        self.traj = build.trajectory(sc)
-        dist = (Disturbance(d.c_ratio, d.g_ratio, d.force, d.force_omega, d.force_gain)
-                if d.enabled else None)
-        self.arm = TrueArm(model, dist)
-        self.sensor = Sensor(self.traj, build.position_gains(sc), build.velocity_gains(sc),
-                             sc.trigger.rho_p, sc.trigger.rho_nu, sc.trigger.etc)
-        self.actuator = Actuator(model, self.traj, sc.run.period_s, sc.control.initial_jump)
-        self.h, self.substeps, self.samples = sc.run.period_s, sc.run.substeps, sc.run.samples
+    def __init__(self, arm: TrueArm, sensor: Sensor, actuator: Actuator, *, period_s: float,
+                 substeps: int, samples: int, q0: Vec, qd0: Vec, lockstep: bool = True,
+                 truth: bool = False, resend_after: int = 0, on_controller_loss: str = "hold",
+                 command_delay: Callable[[int, int], int] | None = None):
+        if on_controller_loss not in SAFE_POLICIES:
+            raise ValueError(f"control.on_controller_loss: unknown policy {on_controller_loss!r}")
+        n = len(q0)
+        self.arm, self.sensor, self.actuator = arm, sensor, actuator
+        self.h, self.substeps, self.samples = period_s, substeps, samples
         self.trace = Trace(self.h)
         self.k = 0
-        self.q, self.qd = sc.initial.q, sc.initial.qd
+        self.q, self.qd = q0, qd0
         self.tau_prev = (0.0,) * n                # no torque before t = 0
         self._seq = [0] * n
         self.lockstep = lockstep
@@ -59,16 +90,15 @@ class PlantNode:
         self._w_hat: tuple[float, ...] | None = None
         self._w_hat_last = (0.0,) * n
         self._outstanding = [0] * n                # samples sent and not yet answered, per joint
-        # commands in virtual flight: (due sample, joint, seq, command); delays of both links
+        # commands in virtual flight: (due sample, joint, seq, command)
         self._pending: list[tuple[int, int, int, Command]] = []
         # on a wall clock the receiving endpoints hold delayed messages instead
-        self._delay = [m for m in build.impairments(sc, (SAMPLE, COMMAND)).values()
-                       if lockstep and (m.cfg.delay_ms or m.cfg.jitter_ms)]
+        self._delay = command_delay if lockstep else None
         self._last_applied = [-1] * n
-        self.resend_after = sc.trigger.resend_after
+        self.resend_after = resend_after
         self._unanswered_since: list[int | None] = [None] * n   # oldest sample awaiting its command
         self.resends = 0
-        self.on_loss = sc.control.on_controller_loss
+        self.on_loss = on_controller_loss
         self.controller_up = self.observer_up = True
         self.outage_samples = 0         # samples taken while the controller was away
         self.estimates_missing = 0      # samples servoed with the last estimate: observer away
@@ -120,17 +150,19 @@ class PlantNode:
                 raise Rejected("late" if late else "stale",
                                f"estimate k = {msg.k} at sample {self.k}")
             self._w_hat = msg.w_hat
-        else:
-            assert type(msg) is Command or type(msg) is NoCommand
+        elif type(msg) is Command or type(msg) is NoCommand:
             self._answered(msg)
             if type(msg) is Command:
-                due = msg.k + sum(m.delay_ticks(msg.joint, msg.seq) for m in self._delay)
+                due = msg.k + (self._delay(msg.joint, msg.seq) if self._delay else 0)
                 self._pending.append((max(due, self.k), msg.joint, msg.seq, msg))
+        else:
+            raise Rejected("kind", f"{type(msg).__name__} on the {link} link")
         return self._maybe_advance()
 
     def lost(self, link: str, msg: Message) -> list[Out]:
         """A command lost on its way: the sample is answered, and nothing will be applied."""
-        assert type(msg) is Command
+        if type(msg) is not Command:
+            raise Rejected("kind", f"{type(msg).__name__} lost on the {link} link")
         self._answered(msg)
         return self._maybe_advance()
 
@@ -148,21 +180,21 @@ class PlantNode:
 
     def peer_lost(self, node: str) -> list[Out]:
         """A role is gone: the controller's safe policy, or servo on the last estimate."""
-        if node == "controller":
+        if node == CONTROLLER:
             self.controller_up = False
             self._outstanding = [0] * len(self._outstanding)   # no answer will come
             self.actuator.gravity_only = self.on_loss == "gravity"
-        elif node == "observer":
+        elif node == OBSERVER:
             self.observer_up = False
         return self._maybe_advance()
 
     def peer_back(self, node: str) -> None:
         """A role is back: a new controller gets a fresh sample of every joint."""
-        if node == "controller":
+        if node == CONTROLLER:
             self.controller_up = True
             self.actuator.gravity_only = False
             self.sensor.force_next()
-        elif node == "observer":
+        elif node == OBSERVER:
             self.observer_up = True
 
     def counters(self) -> dict[str, int]:

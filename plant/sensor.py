@@ -7,9 +7,9 @@ trigger, last event and held error. Both fire at t = 0; with ETC off both fire e
 
 from __future__ import annotations
 
-from common.arm import Vec
-from common.laws import LawGains, phi, trigger
-from common.trajectory import SumOfSines
+from etc_cosim.core.arm import Vec
+from etc_cosim.core.laws import LawGains, phi, trigger
+from etc_cosim.core.trajectory import SumOfSines
 
 
 class Sensor:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from common.arm import Vec
+from etc_cosim.core.arm import Vec
 
 COLUMNS = ("q", "qd", "qdd", "tau", "x_d", "e_p", "e_nu", "w", "w_hat", "etm_p", "etm_nu")
 

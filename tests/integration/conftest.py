@@ -3,7 +3,8 @@
 from collections.abc import Iterator
 
 import pytest
-from helpers import Router
+
+from tests.helpers import Router
 
 
 @pytest.fixture

@@ -5,11 +5,10 @@ from __future__ import annotations
 import signal
 import subprocess
 
-from helpers import CLI, assert_bitwise_equal, counters, load_run
-
-from common import config
-from common.launch import free_port
-from common.run import run_memory
+from etc_cosim import config
+from etc_cosim.shell.launch import free_port
+from etc_cosim.shell.reference import run_memory
+from tests.helpers import CLI, assert_bitwise_equal, counters, load_run
 
 
 def _router(listen: str, *connect: str) -> subprocess.Popen:

@@ -10,8 +10,9 @@ import time
 
 import numpy as np
 import pytest
-from helpers import role as _role
-from helpers import wait_for_token as _wait_for
+
+from tests.helpers import role as _role
+from tests.helpers import wait_for_token as _wait_for
 
 
 @pytest.mark.parametrize("policy", ["hold", "gravity"])

@@ -9,13 +9,13 @@ import subprocess
 import time
 
 import msgpack
-from helpers import CLI, assert_bitwise_equal, load_run
 
-from common import config
-from common.keys import Keys
-from common.run import run_memory
-from common.schema import Codec
-from common.transport import NetConfig, open_session
+from etc_cosim import config
+from etc_cosim.shell.reference import run_memory
+from etc_cosim.wire.keys import Keys
+from etc_cosim.wire.schema import Codec
+from etc_cosim.wire.transport import NetConfig, open_session
+from tests.helpers import CLI, assert_bitwise_equal, load_run
 
 RUN = "fuzzed"
 N_PAYLOADS = 10_000

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import pytest
-from helpers import assert_bitwise_equal, cli, counters, load_run
 
-from common import config
-from common.run import run_memory
+from etc_cosim import config
+from etc_cosim.shell.reference import run_memory
+from tests.helpers import assert_bitwise_equal, cli, counters, load_run
 
 IMPAIRED = ["impair.seed=11", "impair.sample.loss=0.2", "impair.sample.duplicate=0.1",
             "impair.sample.delay_ms=1", "impair.command.jitter_ms=4",

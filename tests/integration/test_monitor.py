@@ -5,10 +5,10 @@ from __future__ import annotations
 from collections import Counter
 
 import pytest
-from helpers import assert_bitwise_equal, cli, load_run
 
-from common import config
-from common.run import run_memory
+from etc_cosim import config
+from etc_cosim.shell.reference import run_memory
+from tests.helpers import assert_bitwise_equal, cli, load_run
 
 rr_chunk = pytest.importorskip("rerun.chunk")
 

@@ -17,10 +17,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from helpers import assert_bitwise_equal, counters
 
-from common import certs, config, wire
-from common.run import run_memory
+from etc_cosim import config
+from etc_cosim.outputs import interfaces as wire
+from etc_cosim.security import certs
+from etc_cosim.shell.reference import run_memory
+from tests.helpers import assert_bitwise_equal, counters
 
 ROOT = Path(__file__).parents[2]
 SERVICES = yaml.safe_load((ROOT / "docker" / "compose.yaml").read_text())["services"]
@@ -63,7 +65,7 @@ def hosts():
 
 def _in(host: str, args: list[str], **kw) -> subprocess.Popen:
     return subprocess.Popen(["ip", "netns", "exec", NS[host], sys.executable, "-m",
-                             "common.cli", *args], **kw)
+                             "etc_cosim.shell.cli", *args], **kw)
 
 
 def _compose_command(service: str, router: str, out: Path, extra: list[str]) -> list[str]:

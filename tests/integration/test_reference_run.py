@@ -2,13 +2,13 @@
 
 import json
 import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from common import config
-from common.run import run_memory
+from etc_cosim import config
+from etc_cosim.shell.launch import ETC_COSIM
+from etc_cosim.shell.reference import run_memory
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +70,7 @@ def test_same_scenario_twice_gives_identical_traces():
 
 def test_cli_writes_report_json_and_trace(tmp_path):
     js, tr = tmp_path / "r.json", tmp_path / "t.npz"
-    res = subprocess.run([sys.executable, "-m", "common.cli", "run", "--transport", "memory",
+    res = subprocess.run([*ETC_COSIM, "run", "--transport", "memory",
                           "--set", "run.duration_s=0.5", "--json", str(js), "--trace", str(tr)],
                          capture_output=True, text=True, timeout=60, check=True)
     assert "ETM-p events" in res.stdout
@@ -91,7 +91,7 @@ def test_cli_writes_report_json_and_trace(tmp_path):
 
 
 def test_cli_rejects_a_bad_setting_naming_field_and_value():
-    res = subprocess.run([sys.executable, "-m", "common.cli", "run", "--set",
+    res = subprocess.run([*ETC_COSIM, "run", "--set",
                           "trigger.rho_p=[0.1, 1.5]"], capture_output=True, text=True, timeout=60)
     assert res.returncode == 2
     assert "trigger.rho_p" in res.stderr and "1.5" in res.stderr

@@ -8,15 +8,16 @@ import time
 from pathlib import Path
 
 import pytest
-from helpers import CLI, assert_bitwise_equal, cli, counters, load_run
 
-from common import certs, config
-from common.keys import Keys
-from common.launch import free_port
-from common.messages import Command, Sample
-from common.run import run_memory
-from common.schema import Codec
-from common.transport import NetConfig, TransportError, open_session
+from etc_cosim import config
+from etc_cosim.protocol import Command, Estimate, Sample
+from etc_cosim.security import certs
+from etc_cosim.shell.launch import free_port
+from etc_cosim.shell.reference import run_memory
+from etc_cosim.wire.keys import Keys
+from etc_cosim.wire.schema import Codec
+from etc_cosim.wire.transport import NetConfig, TransportError, open_session
+from tests.helpers import CLI, assert_bitwise_equal, cli, counters, load_run
 
 
 @pytest.fixture(scope="module")
@@ -98,8 +99,7 @@ def test_a_valid_monitor_certificate_cannot_command_the_arm_but_still_sees_the_r
                 intruder.put(keys.sample[j], codec.encode(
                     Sample(i, 10_000 + i, j, i * 1e-3, 1.0, 1.0, True, True)))
                 forged += 2
-            intruder.put(keys.estimate, codec.encode(__import__("common.messages").messages
-                                                     .Estimate(i, (5.0, 5.0))))
+            intruder.put(keys.estimate, codec.encode(Estimate(i, (5.0, 5.0))))
             forged += 1
         _, err = run.communicate(timeout=300)
         assert run.returncode == 0, err

@@ -5,11 +5,10 @@ from __future__ import annotations
 import csv
 import json
 
-from helpers import cli
-
-from common import config
-from common.run import run_memory
-from common.sweep import FIGURES, figures
+from etc_cosim import config
+from etc_cosim.shell.reference import run_memory
+from etc_cosim.shell.sweep import FIGURES, figures
+from tests.helpers import cli
 
 
 def test_sweep_writes_csv_json_and_heat_maps_and_the_clean_cell_is_the_clean_run(tmp_path):

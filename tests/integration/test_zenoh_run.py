@@ -11,7 +11,11 @@ from collections import Counter
 
 import pytest
 import zenoh
-from helpers import (
+
+from etc_cosim import config
+from etc_cosim.shell.reference import run_memory
+from etc_cosim.wire.transport import NetConfig, open_session
+from tests.helpers import (
     CLI,
     Router,
     assert_bitwise_equal,
@@ -22,10 +26,6 @@ from helpers import (
     tokens,
     wait_for_token,
 )
-
-from common import config
-from common.run import run_memory
-from common.transport import NetConfig, open_session
 
 VARIANTS = {
     "paper": [],

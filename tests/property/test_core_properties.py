@@ -8,15 +8,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from common import build, config
-from common.laws import phi, trigger
-from common.run import run_memory
-from common.trajectory import SumOfSines
-from plant.sensor import Sensor
+from etc_cosim import config
+from etc_cosim.core.laws import phi, trigger
+from etc_cosim.core.trajectory import SumOfSines
+from etc_cosim.plant.sensor import Sensor
+from etc_cosim.shell import wiring
+from etc_cosim.shell.reference import run_memory
 
 SC = config.load()
 H = SC.run.period_s
-GP, GV = build.position_gains(SC), build.velocity_gains(SC)
+GP, GV = wiring.position_gains(SC), wiring.velocity_gains(SC)
 
 
 @st.composite
@@ -51,7 +52,7 @@ def test_trajectory_derivatives_match_central_differences(traj, t):
 
 
 def test_default_trajectory_is_half_sin_t():
-    traj = build.trajectory(SC)
+    traj = wiring.trajectory(SC)
     for t in (0.0, 0.7, 12.3):
         x, v, a = traj.at(t)
         assert x == pytest.approx((0.5 * math.sin(t),) * 2, abs=1e-15)
@@ -183,7 +184,7 @@ def test_scenario_events_start_at_0_are_spaced_by_at_least_one_sample_and_are_sp
 def test_scenario_events_follow_the_trigger_rule_with_the_default_rho(first_2_s):
     tr = first_2_s
     rho_p, rho_nu = SC.trigger.rho_p, SC.trigger.rho_nu
-    traj = build.trajectory(SC)
+    traj = wiring.trajectory(SC)
     vd = np.array([traj.at(t)[1] for t in tr["t"]])
     for j in range(2):
         held_p = held_nu = 0.0

@@ -11,10 +11,19 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from common import schema
-from common.keys import COMMAND, ESTIMATE, LINKS, MEASUREMENT, SAMPLE
-from common.messages import Command, Estimate, Measurement, Sample
-from common.schema import MAX_ABS, Codec, SchemaError, run_tag
+from etc_cosim.protocol import (
+    COMMAND,
+    ESTIMATE,
+    LINKS,
+    MEASUREMENT,
+    SAMPLE,
+    Command,
+    Estimate,
+    Measurement,
+    Sample,
+)
+from etc_cosim.wire import schema
+from etc_cosim.wire.schema import MAX_ABS, Codec, SchemaError, run_tag
 
 REASONS = {"oversize", "malformed", "version", "kind", "run", "fields", "type", "non_finite",
            "range", "joint", "joint_count"}

@@ -12,8 +12,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from common import build, config
-from common.arm import LinkParams, PlanarChain, TwoLinkArm, make_arm, matvec, solve, tmatvec
+from etc_cosim import config
+from etc_cosim.core.arm import LinkParams, PlanarChain, TwoLinkArm, make_arm, matvec, solve, tmatvec
+from etc_cosim.shell import wiring
 
 PAPER = config.load().arm
 PAPER_PARAMS = LinkParams(m=PAPER.m, l=PAPER.l, r=PAPER.r, I=PAPER.I, g=PAPER.g)
@@ -98,7 +99,7 @@ def test_mass_matrix_is_symmetric_positive_definite_for_3_and_4_link_chains(case
 
 
 def com_positions(p, q):
-    """Centre of mass of every link, derived here independently of common.arm."""
+    """Centre of mass of every link, derived here independently of etc_cosim.core.arm."""
     x = y = th = 0.0
     out = []
     for li, ri, qi in zip(p.l, p.r, q, strict=True):
@@ -285,8 +286,8 @@ def test_two_link_closed_form_matches_equations_sheet(state):
 
 
 def test_build_makes_the_two_link_closed_form_by_default_and_a_chain_on_request():
-    assert isinstance(build.arm_model(config.load()), TwoLinkArm)
-    assert isinstance(build.arm_model(config.load(None, ["arm.model=chain"])), PlanarChain)
+    assert isinstance(wiring.arm_model(config.load()), TwoLinkArm)
+    assert isinstance(wiring.arm_model(config.load(None, ["arm.model=chain"])), PlanarChain)
 
 
 def test_bad_model_name_and_wrong_link_count_raise_value_error():

@@ -8,8 +8,8 @@ import re
 
 import pytest
 
-from common import config
-from common.config import ConfigError
+from etc_cosim import config
+from etc_cosim.config import ConfigError
 
 
 def _write(tmp_path, text: str):

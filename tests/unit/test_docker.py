@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from common.cli import ROLE_NAMES, _parser
+from etc_cosim.protocol import ROLES as ROLE_NAMES
+from etc_cosim.shell.cli import _parser
 
 ROOT = Path(__file__).parents[2]
 COMPOSE = yaml.safe_load((ROOT / "docker" / "compose.yaml").read_text())
@@ -66,7 +67,7 @@ def test_the_router_config_the_compose_file_expects_is_what_router_config_writes
     out = tmp_path / "router.json5"
     _parser().parse_args(["router-config", "--certs-dir", "/certs", "--listen",
                           "tls/0.0.0.0:7447", "--out", str(out)])   # the documented command
-    from common.cli import main
+    from etc_cosim.shell.cli import main
     assert main(["router-config", "--certs-dir", "/certs", "--listen", "tls/0.0.0.0:7447",
                  "--out", str(out)]) == 0
     import json

@@ -10,14 +10,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from common import build, config
-from common.arm import LinkParams, PlanarChain, matvec
-from plant.disturbance import Disturbance
-from plant.dynamics import TrueArm
+from etc_cosim import config
+from etc_cosim.core.arm import LinkParams, PlanarChain, matvec
+from etc_cosim.plant.disturbance import Disturbance
+from etc_cosim.plant.dynamics import TrueArm
+from etc_cosim.shell import wiring
 
 SC = config.load()
 H = SC.run.period_s                       # 1 ms
-TWO = build.arm_model(SC)
+TWO = wiring.arm_model(SC)
 CHAIN3 = PlanarChain(LinkParams(m=(1.0, 0.7, 0.4), l=(0.4, 0.3, 0.25), r=(0.2, 0.12, 0.1),
                                 I=(0.02, 0.01, 0.005), g=9.81))
 

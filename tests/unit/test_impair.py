@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from common.config import LinkImpairment
-from common.impair import LinkModel
+from etc_cosim.config import LinkImpairment
+from etc_cosim.wire.impair import LinkModel
 
 H = 1e-3
 

@@ -6,12 +6,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from common import build, config
-from common.laws import LawGains, phi, sig, trigger
+from etc_cosim import config
+from etc_cosim.core.laws import LawGains, phi, sig, trigger
+from etc_cosim.shell import wiring
 
 SC = config.load()
-GP = build.position_gains(SC)     # k1..k4
-GV = build.velocity_gains(SC)     # k5..k8
+GP = wiring.position_gains(SC)     # k1..k4
+GV = wiring.velocity_gains(SC)     # k5..k8
 gains = st.sampled_from([GP, GV])
 
 FAST = settings(max_examples=200, deadline=None)

@@ -1,35 +1,74 @@
-"""The core imports numpy only and the nodes know nothing of the wire, the clock or the network."""
+"""The rings hold: the core imports numpy only, the nodes know nothing of the wire, the clock or
+the network, only the shell imports the nodes, and no two packages import each other.
+
+The checker (tests/layering.py) follows imports transitively; the planted imports below show
+that it fails when a forbidden import appears anywhere in the chain."""
+
+from __future__ import annotations
 
 import ast
+import shutil
 from pathlib import Path
 
 import pytest
 
+from tests import layering
+
 ROOT = Path(__file__).parents[2]
-CORE = ["common/arm.py", "common/laws.py", "common/trajectory.py", "plant/disturbance.py",
-        "plant/dynamics.py", "plant/sensor.py", "plant/actuator.py", "observer/fxo.py"]
-NODES = ["common/messages.py", "common/ledger.py", "plant/node.py", "plant/trace.py",
-         "observer/node.py", "controller/node.py"]
-FORBIDDEN = {"zenoh", "msgpack", "rerun", "time", "socket", "threading", "asyncio", "logging"}
+SOURCE = ("pyproject.toml", "common", "plant", "observer", "controller")
 
 
-def _imports(path: Path) -> set[str]:
-    names = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import):
-            names |= {a.name.split(".")[0] for a in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names.add(node.module.split(".")[0])
-    return names
+def test_the_tree_keeps_its_rings():
+    assert layering.violations(ROOT) == []
 
 
-@pytest.mark.parametrize("rel", CORE + NODES)
-def test_module_has_no_io_imports(rel):
-    assert not (_imports(ROOT / rel) & FORBIDDEN)
+def test_every_installed_folder_is_read():
+    mods = layering.modules(ROOT)
+    assert {"etc_cosim.core.arm", "etc_cosim.plant.node", "etc_cosim.observer.fxo",
+            "etc_cosim.controller.node", "etc_cosim.wire.schema",
+            "etc_cosim.shell.cli"} <= set(mods)
+    assert all(layering.ring_of(m) for m in mods)
 
 
-@pytest.mark.parametrize("rel", CORE)
-def test_core_imports_only_numpy_math_and_the_core(rel):
-    allowed = {"__future__", "math", "dataclasses", "typing", "numpy", "common", "plant",
-               "observer"}
-    assert _imports(ROOT / rel) <= allowed
+def _copy(tmp: Path) -> Path:
+    for name in SOURCE:
+        src = ROOT / name
+        if src.is_dir():
+            shutil.copytree(src, tmp / name, ignore=shutil.ignore_patterns("__pycache__"))
+        else:
+            shutil.copy(src, tmp / name)
+    return tmp
+
+
+PLANTED = [  # (file, line added, a word the violation must name)
+    ("common/core/laws.py", "import zenoh", "zenoh"),
+    ("common/core/arm.py", "import msgpack", "msgpack"),
+    ("plant/sensor.py", "import time", "time"),
+    ("plant/node.py", "from etc_cosim.wire.endpoint import Endpoint", "etc_cosim.wire.endpoint"),
+    ("controller/node.py", "from etc_cosim import config", "etc_cosim.config"),
+    ("common/protocol.py", "import msgpack", "through etc_cosim.protocol"),   # nodes, transitively
+    ("common/wire/endpoint.py", "from etc_cosim.shell import options", "etc_cosim.shell.options"),
+    ("common/outputs/report.py", "from etc_cosim.plant import node", "etc_cosim.plant.node"),
+    ("common/core/arm.py", "from etc_cosim.plant import sensor", "import cycle"),
+]
+
+
+@pytest.mark.parametrize(("rel", "line", "named"), PLANTED,
+                         ids=[f"{p[0]}:{p[1]}" for p in PLANTED])
+def test_a_planted_import_is_caught(tmp_path, rel, line, named):
+    root = _copy(tmp_path)
+    path = root / rel
+    path.write_text(path.read_text() + f"\n\ndef _planted() -> None:\n    {line}\n")
+    found = layering.violations(root)
+    assert found, f"{line} in {rel} went unnoticed"
+    assert any(named in v for v in found), found
+
+
+def test_tests_and_benchmarks_import_the_installed_package_only():
+    bare = {"common", "plant", "observer", "controller", "helpers"}
+    for path in [*ROOT.glob("tests/**/*.py"), *ROOT.glob("bench/*.py")]:
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import)
+                     else [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level
+                     else [])
+            assert not {n.split(".")[0] for n in names} & bare, f"{path}: {names}"

@@ -11,15 +11,16 @@ import math
 import numpy as np
 import pytest
 
-from common import build, config
-from common.run import run_memory
-from observer.fxo import FixedTimeObserver, ObserverGains
-from plant.disturbance import Disturbance
-from plant.dynamics import TrueArm
+from etc_cosim import config
+from etc_cosim.observer.fxo import FixedTimeObserver, ObserverGains
+from etc_cosim.plant.disturbance import Disturbance
+from etc_cosim.plant.dynamics import TrueArm
+from etc_cosim.shell import wiring
+from etc_cosim.shell.reference import run_memory
 
 SC = config.load()
 H = SC.run.period_s
-MODEL = build.arm_model(SC)
+MODEL = wiring.arm_model(SC)
 O = SC.observer
 GAINS = ObserverGains(O.lambda1, O.lambda2, O.eps1, O.eps1p, O.eps1pp, O.eps2, O.eps2p,
                       O.eps2pp, O.gamma)

@@ -7,7 +7,7 @@ from typing import Any
 
 import pytest
 
-from common import config
+from etc_cosim import config
 
 SCENARIOS = Path(__file__).parents[2] / "scenarios"
 FILES = sorted(SCENARIOS.glob("*.toml"))

@@ -22,7 +22,9 @@ from typing import Any
 
 import numpy as np
 
-from common import config
+from etc_cosim import config
+from etc_cosim.shell.launch import ETC_COSIM
+from etc_cosim.shell.options import DEFAULTS
 
 WORST_FROM_S = 10.0
 FIGURES = {
@@ -62,7 +64,7 @@ def figures(rep: dict[str, Any], trace: dict[str, np.ndarray]) -> dict[str, floa
 
 def _run_memory(scenario: str | None, base: list[str], cell: Cell,
                 links: tuple[str, ...]) -> dict[str, Any]:
-    from common.run import run_memory
+    from etc_cosim.shell.reference import run_memory
 
     out = run_memory(config.load(scenario, [*base, *cell.overrides(links)]))
     return {**cell.__dict__, **figures(out.report, out.trace)}
@@ -73,11 +75,11 @@ def _run_zenoh(scenario: str | None, base: list[str], cell: Cell,
     with tempfile.TemporaryDirectory() as tmp:
         js, tr = Path(tmp) / "r.json", Path(tmp) / "r.npz"
         sets = [a for s in [*base, *cell.overrides(links)] for a in ("--set", s)]
-        cmd = [sys.executable, "-m", "common.cli", "run", *sets, "--quiet", "--json", str(js),
+        cmd = [*ETC_COSIM, "run", *sets, "--quiet", "--json", str(js),
                "--trace", str(tr), "--run-id", f"sweep-{os.getpid()}-{id(cell)}"]
         if scenario:
             cmd += ["--scenario", scenario]
-        subprocess.run(cmd, check=True, timeout=3600, capture_output=True)
+        subprocess.run(cmd, check=True, timeout=DEFAULTS.sweep_run_s, capture_output=True)
         with np.load(tr) as data:
             trace = {k: data[k] for k in data.files}
         return {**cell.__dict__, **figures(json.loads(js.read_text()), trace)}
@@ -128,7 +130,7 @@ def _write(rows: list[dict[str, Any]], losses: list[float], delays: list[float],
         w.writeheader()
         w.writerows(rows)
     (out_dir / "sweep.json").write_text(json.dumps(rows, indent=1) + "\n")
-    from common import plots
+    from etc_cosim.outputs import plots
 
     for key, title in FIGURES.items():
         plots.heat_map(medians(rows, losses, delays, key), losses, delays, title,

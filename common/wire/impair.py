@@ -11,7 +11,7 @@ from __future__ import annotations
 import hashlib
 import math
 
-from common.config import LinkImpairment
+from etc_cosim.config import LinkImpairment
 
 
 class LinkModel:

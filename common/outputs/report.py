@@ -10,8 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from common.config import Scenario
-from common.keys import GATED, LINKS
+from etc_cosim.config import Scenario
+from etc_cosim.protocol import GATED, LINKS
 
 SETTLE_TOL_RAD = 1e-3
 CHECK_TIMES_S = (1.0, 5.0, 10.0)

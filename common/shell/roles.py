@@ -7,7 +7,6 @@ Observer and controller are purely reactive and leave when the plant ends the ru
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import os
 import signal
@@ -18,20 +17,23 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
-from common import build, report
-from common.arm import PlanarChain
-from common.config import Scenario
-from common.endpoint import Endpoint, Node
-from common.keys import COMMAND, NOCOMMAND, Keys
-from common.schema import (
+from etc_cosim.config import Scenario
+from etc_cosim.outputs import report
+from etc_cosim.outputs.progress import Progress
+from etc_cosim.plant.node import PlantNode
+from etc_cosim.protocol import COMMAND, CONTROLLER, MONITOR, NOCOMMAND, PEERS, PLANT, Node
+from etc_cosim.shell import wiring
+from etc_cosim.shell.options import Options
+from etc_cosim.wire.endpoint import Endpoint
+from etc_cosim.wire.keys import Keys
+from etc_cosim.wire.schema import (
     Codec,
     SchemaError,
-    decode_report,
     decode_stats,
     encode_report,
     encode_stats,
 )
-from common.transport import (
+from etc_cosim.wire.transport import (
     ALIVE,
     DATA,
     END,
@@ -43,25 +45,11 @@ from common.transport import (
     open_session,
     run_router,
 )
-from controller.node import ControllerNode
-from observer.node import ObserverNode
-from plant.node import PlantNode
 
 log = logging.getLogger(__name__)
-PEERS = ("observer", "controller")
 
 
-@dataclass(frozen=True)
-class RoleOptions:
-    net: NetConfig
-    clock: str = "lockstep"            # or "realtime"
-    timeout_s: float = 10.0            # lockstep: longest silence before the run is declared hung
-    startup_timeout_s: float = 60.0    # how long to wait for the other roles to appear
-    apply_at: float = 0.5              # realtime: the servo runs at t_k + apply_at h at the latest
-    pin_cpu: int | None = 0            # one core for all roles: cheaper wake-ups (README)
-
-
-class _Stop:
+class Stop:
     """SIGINT and SIGTERM become a flag the loop checks (Python as PID 1 ignores SIGTERM)."""
 
     def __init__(self) -> None:
@@ -76,7 +64,7 @@ class _Stop:
             self.fabric.wake()
 
 
-def _pin(cpu: int | None) -> None:
+def pin(cpu: int | None) -> None:
     if cpu is not None and hasattr(os, "sched_setaffinity"):
         try:
             os.sched_setaffinity(0, {cpu})
@@ -94,86 +82,16 @@ def _stats(ep: Endpoint, extra: dict[str, Any] | None = None) -> bytes:
     return encode_stats(ep.node.name, ep.ledger.to_dict(), extra or {})
 
 
-def serve_monitor(sc: Scenario, opts: RoleOptions, sink: dict[str, Any]) -> int:
-    """Listen to the whole run, record it in Rerun, and recount every link."""
-    from common import monitor  # rerun is imported only by the monitor
-
-    _pin(opts.pin_cpu)
-    stop = _Stop()
-    n = sc.arm.n_joints
-    keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
-    arm = PlanarChain(build.arm_params(sc))
-    rec = monitor.open_recording(sc.run.run_id, **sink)
-    recorder = monitor.Recorder(rec, n, sc.run.period_s, arm)
-    final: dict[str, Any] | None = None
-    with open_session(opts.net) as session:
-        fabric = stop.fabric = Fabric(session, keys, "monitor")
-        fabric.subscribe([f"{keys.root}/**"])
-        fabric.announce(opts.startup_timeout_s)
-        ending_by: float | None = None   # after the end, other publishers' last messages may lag
-        while not stop.flag:
-            if ending_by is not None and (final is None or _counts_agree(recorder.counts, final)
-                                          or time.monotonic() > ending_by):
-                break
-            item = fabric.next(None if ending_by is None
-                               else max(0.0, ending_by - time.monotonic()))
-            if item is None:
-                continue
-            tag, key, value = item
-            if tag != DATA:
-                fabric.track(item)
-                continue
-            if key == keys.sync("end"):   # on the same subscriber as the report: after it
-                ending_by = time.monotonic() + 5.0
-                continue
-            if key == keys.report:
-                with contextlib.suppress(SchemaError):
-                    final = decode_report(value)
-                continue
-            route = keys.route(key)
-            if route is None:
-                continue
-            link, joint = route
-            with contextlib.suppress(SchemaError):   # what the nodes refuse, we do not record
-                recorder.hear(link, codec.decode(link, value, joint), len(value))
-        recorder.flush()
-        fabric.close()
-    rec.flush()
-    print(monitor_counts(recorder.counts, final), flush=True)
-    return 0 if final is None or _counts_agree(recorder.counts, final) else 4
-
-
-def _counts_agree(counts: dict[str, list[int]], final: dict[str, Any]) -> bool:
-    return all(counts.get(name, [0, 0]) == [lk["sent_messages"], lk["sent_bytes"]]
-               for name, lk in final["links"].items())
-
-
-def monitor_counts(counts: dict[str, list[int]], final: dict[str, Any] | None) -> str:
-    """The monitor's own per-link counts next to the nodes' counters."""
-    lines = [f"{'monitor heard':14}{'messages':>10}{'bytes':>12}{'nodes sent':>12}"
-             f"{'bytes':>12}  agree"]
-    for name in ("measurement", "estimate", "sample", "command"):
-        m, b = counts.get(name, [0, 0])
-        if final is None:
-            lines.append(f"{name:14}{m:>10d}{b:>12d}{'-':>12}{'-':>12}  (no report heard)")
-            continue
-        lk = final["links"][name]
-        ok = [m, b] == [lk["sent_messages"], lk["sent_bytes"]]
-        lines.append(f"{name:14}{m:>10d}{b:>12d}{lk['sent_messages']:>12d}"
-                     f"{lk['sent_bytes']:>12d}  {'yes' if ok else 'NO: MISMATCH'}")
-    return "\n".join(lines)
-
-
-def serve_responder(sc: Scenario, role: str, opts: RoleOptions) -> int:
+def serve_responder(sc: Scenario, role: str, net: NetConfig, opts: Options) -> int:
     """Run the observer or the controller until the plant ends the run or disappears."""
-    _pin(opts.pin_cpu)
-    stop = _Stop()
+    pin(opts.pin_cpu)
+    stop = Stop()
     n = sc.arm.n_joints
     keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
-    node: Node = ObserverNode(sc) if role == "observer" else ControllerNode(sc)
-    ep = Endpoint(node, codec, keys, build.impairments(sc, node.subscriptions),
+    node = wiring.responder(sc, role)
+    ep = Endpoint(node, codec, keys, wiring.impairments(sc, node.subscriptions),
                   time.perf_counter if opts.clock == "realtime" else None)
-    with open_session(opts.net) as session:
+    with open_session(net) as session:
         fabric = stop.fabric = Fabric(session, keys, role)
         _attach(fabric, ep, node, keys)
         fabric.announce(opts.startup_timeout_s)
@@ -194,7 +112,7 @@ def serve_responder(sc: Scenario, role: str, opts: RoleOptions) -> int:
                 break
             else:
                 fabric.track(item)
-                if tag == GONE and key == "plant":
+                if tag == GONE and key == PLANT:
                     print(f"etc-cosim {role}: the plant left {keys.root} without ending the run",
                           file=sys.stderr)
                     code = 3
@@ -210,37 +128,42 @@ class PlantResult:
     error: str | None
 
 
-def serve_plant(sc: Scenario, opts: RoleOptions, monitored: bool = False) -> PlantResult:
+def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = False,
+                progress: bool = False) -> PlantResult:
     """Run the plant as time master; return the report of whatever was completed."""
-    _pin(opts.pin_cpu)
-    stop = _Stop()
+    pin(opts.pin_cpu)
+    stop = Stop()
     n = sc.arm.n_joints
     keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
-    plant = PlantNode(sc, lockstep=opts.clock == "lockstep", truth=monitored)
-    peers = {*PEERS, "monitor"} if monitored else set(PEERS)
-    ep = Endpoint(plant, codec, keys, build.impairments(sc, plant.subscriptions),
+    plant = wiring.plant(sc, lockstep=opts.clock == "lockstep", truth=monitored)
+    peers = {*PEERS, MONITOR} if monitored else set(PEERS)
+    ep = Endpoint(plant, codec, keys, wiring.impairments(sc, plant.subscriptions),
                   time.perf_counter if opts.clock == "realtime" else None)
     error: str | None = None
     extra: dict[str, Any] = {}
     wall = 0.0
-    with open_session(opts.net) as session:
-        fabric = stop.fabric = Fabric(session, keys, "plant")
+    bar = Progress(plant.samples, sc.run.period_s, enabled=progress)
+    with open_session(net) as session:
+        fabric = stop.fabric = Fabric(session, keys, PLANT)
         _attach(fabric, ep, plant, keys)
-        loop = _Loop(fabric, ep, plant, keys, stop)
+        loop = _Loop(fabric, ep, plant, keys, stop, opts, bar)
         try:
             fabric.wait_alive(peers, opts.startup_timeout_s, loop.control)
             fabric.announce(opts.startup_timeout_s)
             t0 = time.perf_counter()
-            if opts.clock == "lockstep":
-                loop.lockstep(opts.timeout_s)
-            else:
-                extra["realtime"] = loop.realtime(sc.run.period_s, opts.apply_at)
+            try:
+                if opts.clock == "lockstep":
+                    loop.lockstep(opts.timeout_s)
+                else:
+                    extra["realtime"] = loop.realtime(sc.run.period_s, opts.apply_at)
+            finally:
+                bar.close()
             wall = time.perf_counter() - t0
             if stop.flag and not plant.done:
                 error = f"interrupted at sample {plant.k} of {plant.samples}"
         except TransportError as exc:
             error = str(exc)
-        grace = 5.0 if error is None else 2.0   # a failed run may have a silent peer: be brief
+        grace = opts.gather_s if error is None else opts.gather_failed_s
         gathered = fabric.gather([p for p in PEERS if p in fabric.alive], timeout_s=grace)
         ledgers = _ledgers(ep, gathered, extra)
         extra["plant"] = plant.counters()
@@ -257,7 +180,7 @@ def serve_plant(sc: Scenario, opts: RoleOptions, monitored: bool = False) -> Pla
 
 
 def _ledgers(ep: Endpoint, gathered: dict[str, bytes], extra: dict[str, Any]) -> dict[str, Any]:
-    ledgers = {"plant": ep.ledger.to_dict()}
+    ledgers = {PLANT: ep.ledger.to_dict()}
     for name, payload in gathered.items():
         try:
             ledgers[name] = decode_stats(payload)["ledger"]
@@ -272,12 +195,14 @@ def _ledgers(ep: Endpoint, gathered: dict[str, bytes], extra: dict[str, Any]) ->
 class _Loop:
     """The plant's two drivers over one inbox."""
 
-    def __init__(self, fabric: Fabric, ep: Endpoint, plant: PlantNode, keys: Keys, stop: _Stop):
+    def __init__(self, fabric: Fabric, ep: Endpoint, plant: PlantNode, keys: Keys, stop: Stop,
+                 opts: Options, progress: Progress):
         self.fabric, self.ep, self.plant, self.keys, self.stop = fabric, ep, plant, keys, stop
+        self.opts, self.progress = opts, progress
         self.faults: list[dict[str, Any]] = []
 
     def _up(self, node: str) -> bool:
-        return self.plant.controller_up if node == "controller" else self.plant.observer_up
+        return self.plant.controller_up if node == CONTROLLER else self.plant.observer_up
 
     def _fault(self, node: str, event: str) -> None:
         self.faults.append({"node": node, "event": event, "sample": self.plant.k,
@@ -294,7 +219,7 @@ class _Loop:
             self._fault(key, "left")
             self.fabric.send(self.ep.outgoing(self.plant.peer_lost(key)))
         elif tag == ALIVE and key in PEERS and not self._up(key):
-            self.fabric.wait_matched(timeout_s=10.0)   # its subscriptions reach us first
+            self.fabric.wait_matched(self.opts.rematch_s)   # its subscriptions reach us first
             self._fault(key, "came back")
             self.plant.peer_back(key)
         elif tag == END:
@@ -310,6 +235,7 @@ class _Loop:
                                      f"waiting for {plant.waiting_for()}")
             if item[0] == DATA:
                 fabric.send(ep.deliver(item[1], item[2]))
+                self.progress.update(plant.k)
             else:
                 self.control(item)
 
@@ -367,6 +293,7 @@ class _Loop:
                 misses += 1
             serve(t0 + k * h, early_exit=False)
             send(outs)
+            self.progress.update(k)
         return {"samples": k, "deadline_misses": misses,
                 "deadline_miss_pct": 100.0 * misses / k if k else 0.0,
                 "late_estimates": plant.late_estimates, "late_commands": plant.late_commands,
@@ -383,7 +310,7 @@ def _percentiles(values: list[float]) -> dict[str, float | None]:
 
 
 def serve_router(net: NetConfig) -> int:
-    stop = _Stop()
+    stop = Stop()
 
     def ready() -> None:
         print(f"router ready on {', '.join(net.listen)}", flush=True)

@@ -5,15 +5,14 @@ from __future__ import annotations
 import json
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from common.launch import free_port
+from etc_cosim.shell.launch import ETC_COSIM, free_port
 
-CLI = [sys.executable, "-m", "common.cli"]
+CLI = list(ETC_COSIM)
 
 
 class Router:
@@ -68,7 +67,7 @@ def role(name: str, router: Router, *args: str, **kw) -> subprocess.Popen:
 
 def tokens(router: Router, run_id: str) -> set[str]:
     """The roles holding a liveliness token in run `run_id`."""
-    from common.transport import NetConfig, open_session
+    from etc_cosim.wire.transport import NetConfig, open_session
 
     with open_session(NetConfig("client", (), (router.endpoint,))) as s:
         replies = s.liveliness().get(f"etc/{run_id}/alive/*", timeout=2.0)

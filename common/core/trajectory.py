@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 
-from common.arm import Vec
+from etc_cosim.core.arm import Vec
 
 
 class SumOfSines:

@@ -19,9 +19,18 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from common.arm import PlanarChain, Vec
-from common.keys import COMMAND, ESTIMATE, MEASUREMENT, SAMPLE
-from common.messages import Estimate, Measurement, Message, Sample, Truth
+from etc_cosim.core.arm import PlanarChain, Vec
+from etc_cosim.protocol import (
+    COMMAND,
+    ESTIMATE,
+    MEASUREMENT,
+    SAMPLE,
+    Estimate,
+    Measurement,
+    Message,
+    Sample,
+    Truth,
+)
 
 BATCH_SAMPLES = 2000
 SIM_TIME, SAMPLE_INDEX = "sim_time", "sample"

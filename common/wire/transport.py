@@ -22,12 +22,14 @@ from typing import Any
 
 import zenoh
 
-from common.keys import Keys
+from etc_cosim.wire.keys import Keys
 
 log = logging.getLogger(__name__)
 
 # What the node's thread takes from its inbox: (tag, key, value)
 DATA, QUERY, END, ALIVE, GONE, WAKE = range(6)
+MATCH_POLL_S = 0.001     # how often to look at a publisher's matching status
+ROUTER_POLL_S = 0.05     # how often a router looks at its stop flag
 
 
 class TransportError(RuntimeError):
@@ -158,7 +160,7 @@ class Fabric:
                 if time.monotonic() > deadline:
                     raise TransportError(f"{self.name}: nobody subscribes to {key} after "
                                          f"{timeout_s:g} s")
-                time.sleep(0.001)
+                time.sleep(MATCH_POLL_S)
 
     def announce(self, timeout_s: float) -> None:
         """Wait until every publisher has a subscriber, then declare this node alive."""
@@ -249,4 +251,4 @@ def run_router(net: NetConfig, stop: Callable[[], bool], ready: Callable[[], Non
     with open_session(dataclasses.replace(net, mode="router")):
         ready()
         while not stop():
-            time.sleep(0.05)
+            time.sleep(ROUTER_POLL_S)

@@ -3,19 +3,42 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import os
 import sys
+from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from common import config, report
-from common.config import ConfigError, Scenario
+from etc_cosim import config
+from etc_cosim.config import ConfigError, Scenario
+from etc_cosim.outputs import report
+from etc_cosim.protocol import MONITOR, PLANT, ROLES
+from etc_cosim.shell.options import DEFAULTS, OptionError, Options
 
-ROLE_NAMES = ("plant", "observer", "controller")
+DESCRIPTION = """\
+Run the event-triggered, fixed-time trajectory-tracking controller of Pan, Zhang, Wang and Li
+(Symmetry 2024, 16(4), 426) as a networked system. The arm with its sensor and servo, the
+fixed-time disturbance observer and the controller are separate processes that talk over
+Eclipse Zenoh; the paper's two event triggers decide, per joint, when the sensor->controller and
+controller->actuator links carry a message, and every message and byte is counted against
+periodic transmission. A single-process reference run gives the same trace, bit for bit."""
+
+MONITOR_ENV = "ETC_COSIM_MONITOR"   # compose's switch for the monitor profile
+
+EPILOG = """\
+examples:
+  etc-cosim run                              the paper's scenario over Zenoh, with its report
+  etc-cosim run --transport memory           the single-process reference run
+  etc-cosim run --scenario scenarios/paper-no-etc.toml --json out/report.json
+  etc-cosim run --set trigger.rho_p=[0.01,0.01] --set run.duration_s=10
+  etc-cosim sweep --loss 0,0.1 --delay-ms 0,5 --out out/sweep
+
+`etc-cosim COMMAND --help` lists the options of each command."""
 
 
 def _scenario_args(p: argparse.ArgumentParser) -> None:
@@ -29,7 +52,8 @@ def _scenario_args(p: argparse.ArgumentParser) -> None:
 def _output_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", type=Path, help="write the report as JSON")
     p.add_argument("--trace", type=Path, help="write the full time series as .npz")
-    p.add_argument("--quiet", action="store_true", help="do not print the report table")
+    p.add_argument("--quiet", action="store_true",
+                   help="do not print the report table or the progress line")
 
 
 def _clock_args(p: argparse.ArgumentParser) -> None:
@@ -39,11 +63,14 @@ def _clock_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-pin", action="store_true",
                    help="do not pin the co-simulation processes to one CPU (pinning is faster "
                         "on small machines: see README)")
-    p.add_argument("--pin-cpu", type=int, default=0, help="the CPU to pin to (default 0)")
-    p.add_argument("--timeout-s", type=float, default=10.0,
-                   help="lockstep: the longest wait for an answer before the run fails")
-    p.add_argument("--apply-at", type=float, default=0.5, metavar="FRACTION",
-                   help="realtime: the servo runs at t_k + FRACTION h at the latest (default 0.5)")
+    p.add_argument("--pin-cpu", type=int, default=DEFAULTS.pin_cpu,
+                   help=f"the CPU to pin to (default {DEFAULTS.pin_cpu})")
+    p.add_argument("--timeout-s", type=float, default=DEFAULTS.timeout_s,
+                   help="lockstep: the longest wait for an answer before the run fails "
+                        f"(default {DEFAULTS.timeout_s:g})")
+    p.add_argument("--apply-at", type=float, default=DEFAULTS.apply_at, metavar="FRACTION",
+                   help="realtime: the servo runs at t_k + FRACTION h at the latest "
+                        f"(default {DEFAULTS.apply_at:g})")
 
 
 def _net_args(p: argparse.ArgumentParser, listen_default: list[str] | None) -> None:
@@ -55,8 +82,9 @@ def _net_args(p: argparse.ArgumentParser, listen_default: list[str] | None) -> N
                    help="zenoh endpoint to listen on (peer default: tcp/127.0.0.1:0)")
     p.add_argument("--lowlatency", action="store_true",
                    help="zenoh's low-latency unicast transport (QoS off); all roles must agree")
-    p.add_argument("--startup-timeout-s", type=float, default=60.0,
-                   help="how long to wait for the other roles to appear")
+    p.add_argument("--startup-timeout-s", type=float, default=DEFAULTS.startup_timeout_s,
+                   help="how long to wait for the other roles to appear "
+                        f"(default {DEFAULTS.startup_timeout_s:g})")
     p.add_argument("--lease-ms", type=int,
                    help="zenoh link lease: a hung peer is declared gone after this long "
                         "(zenoh's default is 10000)")
@@ -66,7 +94,10 @@ def _net_args(p: argparse.ArgumentParser, listen_default: list[str] | None) -> N
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="etc-cosim", description=__doc__)
+    p = argparse.ArgumentParser(prog="etc-cosim", description=DESCRIPTION, epilog=EPILOG,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version",
+                   version=f"%(prog)s {metadata.version('etc-cosim')}")
     p.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
     sub = p.add_subparsers(dest="command", required=True)
 
@@ -85,7 +116,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--secure", metavar="DIR",
                    help="mutual TLS and the router's access control, certificates from DIR")
     r.add_argument("--run-timeout-s", type=float,
-                   help="stop the run after this long (default 120 s + 5 x the duration)")
+                   help=f"stop the run after this long (default {DEFAULTS.run_timeout_base_s:g} s "
+                        f"+ {DEFAULTS.run_timeout_per_sim_s:g} x the duration)")
 
     ro = sub.add_parser("router", help="a zenoh router (a Python session in router mode)")
     ro.add_argument("--listen", action="append", default=[], metavar="ENDPOINT", required=True)
@@ -128,10 +160,10 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("--out", type=Path, default=Path("out/figures"))
 
     pr = sub.add_parser("probe", help="exit 0 if a role of a run is live (container healthchecks)")
-    pr.add_argument("--role", choices=ROLE_NAMES, required=True)
+    pr.add_argument("--role", choices=ROLES, required=True)
     pr.add_argument("--run-id", required=True)
     pr.add_argument("--connect", action="append", default=[], metavar="ENDPOINT", required=True)
-    pr.add_argument("--timeout-s", type=float, default=2.0)
+    pr.add_argument("--timeout-s", type=float, default=DEFAULTS.probe_timeout_s)
     pr.add_argument("--secure", metavar="DIR", help="use the monitor's certificate from DIR")
 
     wr = sub.add_parser("wire-report", help="run a command and print the bytes and packets it put "
@@ -141,19 +173,18 @@ def _parser() -> argparse.ArgumentParser:
     wr.add_argument("--label", default="run", help="the row label")
     wr.add_argument("cmd", nargs=argparse.REMAINDER, help="-- the command to measure")
 
-    for role in ROLE_NAMES:
+    for role in ROLES:
         rp = sub.add_parser(role, help=f"run the {role} role against a zenoh fabric")
         _scenario_args(rp)
         _clock_args(rp)
         _net_args(rp, None)
-        if role == "plant":
+        if role == PLANT:
             _output_args(rp)
             rp.add_argument("--monitor", action="store_true",
-                            default=os.environ.get("ETC_COSIM_MONITOR", "0") == "1",
                             help="wait for a monitor, publish ground truth and the report to it "
-                                 "(default: on if ETC_COSIM_MONITOR=1)")
+                                 f"(also on when {MONITOR_ENV}=1)")
 
-    mo = sub.add_parser("monitor", help="listen to a run and record it in Rerun")
+    mo = sub.add_parser(MONITOR, help="listen to a run and record it in Rerun")
     _scenario_args(mo)
     _clock_args(mo)
     _net_args(mo, None)
@@ -183,39 +214,55 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     try:
-        if args.command == "router":
-            return _router(args)
-        if args.command == "router-config":
-            return _router_config(args)
-        if args.command == "certs":
-            from common.certs import make_all
-
-            for path in make_all(args.dir, tuple(args.san)):
-                print(path)
-            return 0
-        if args.command == "probe":
-            return _probe(args)
-        if args.command == "wire-report":
-            return _wire_report(args)
-        if args.command == "sweep":
-            return _sweep(args)
-        if args.command == "plot":
-            return _plot(args)
-        sc = _load(args)
-        if args.command == "run":
-            return _run(args, sc)
-        return _role(args, sc)
+        return _dispatch(args)
     except ConfigError as exc:
         print(f"etc-cosim: bad scenario: {exc}", file=sys.stderr)
+        return 2
+    except OptionError as exc:
+        print(f"etc-cosim: bad option: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
 
 
+def _dispatch(args: argparse.Namespace) -> int:
+    if args.command == "router":
+        return _router(args)
+    if args.command == "router-config":
+        return _router_config(args)
+    if args.command == "certs":
+        from etc_cosim.security.certs import make_all
+
+        for path in make_all(args.dir, tuple(args.san)):
+            print(path)
+        return 0
+    if args.command == "probe":
+        return _probe(args)
+    if args.command == "wire-report":
+        return _wire_report(args)
+    if args.command == "sweep":
+        return _sweep(args)
+    if args.command == "plot":
+        return _plot(args)
+    sc = _load(args)
+    if args.command == "run":
+        return _run(args, sc)
+    return _role(args, sc)
+
+
+def _options(args: argparse.Namespace) -> Options:
+    """The options record with what this command line sets."""
+    return dataclasses.replace(DEFAULTS, clock=args.clock, timeout_s=args.timeout_s,
+                               apply_at=args.apply_at,
+                               startup_timeout_s=getattr(args, "startup_timeout_s",
+                                                         DEFAULTS.startup_timeout_s),
+                               pin_cpu=None if args.no_pin else args.pin_cpu)
+
+
 def _router(args: argparse.Namespace) -> int:
-    from common.keys import access_control
-    from common.roles import serve_router
-    from common.transport import NetConfig
+    from etc_cosim.security.acl import access_control
+    from etc_cosim.shell.roles import serve_router
+    from etc_cosim.wire.transport import NetConfig
 
     extra = {"access_control": access_control("*", 0)} if args.secure else {}
     return serve_router(NetConfig("router", tuple(args.listen), tuple(args.connect),
@@ -224,7 +271,7 @@ def _router(args: argparse.Namespace) -> int:
 
 
 def _plot(args: argparse.Namespace) -> int:
-    from common import plots
+    from etc_cosim.outputs import plots
 
     try:
         with np.load(args.trace_file) as data:
@@ -246,7 +293,7 @@ def _floats(text: str) -> list[float]:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from common import sweep
+    from etc_cosim.shell import sweep
 
     links = tuple(x.strip() for x in args.links.split(","))
     bad = [x for x in links if x not in ("sample", "command")]
@@ -266,7 +313,7 @@ def _sweep(args: argparse.Namespace) -> int:
 def _wire_report(args: argparse.Namespace) -> int:
     import subprocess
 
-    from common import wire
+    from etc_cosim.outputs import interfaces as wire
 
     cmd = args.cmd[1:] if args.cmd[:1] == ["--"] else args.cmd
     if not cmd:
@@ -282,8 +329,8 @@ def _wire_report(args: argparse.Namespace) -> int:
 
 
 def _router_config(args: argparse.Namespace) -> int:
-    from common.keys import access_control
-    from common.transport import NetConfig, config_file
+    from etc_cosim.security.acl import access_control
+    from etc_cosim.wire.transport import NetConfig, config_file
 
     net = NetConfig("router", tuple(args.listen), extra={"access_control": access_control("*", 0)},
                     secure=args.certs_dir, identity="router")
@@ -293,8 +340,8 @@ def _router_config(args: argparse.Namespace) -> int:
 
 
 def _probe(args: argparse.Namespace) -> int:
-    from common.keys import Keys
-    from common.transport import NetConfig, TransportError, token_present
+    from etc_cosim.wire.keys import Keys
+    from etc_cosim.wire.transport import NetConfig, TransportError, token_present
 
     key = Keys(args.run_id, 0).alive(args.role)
     try:
@@ -308,13 +355,18 @@ def _probe(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace, sc: Scenario) -> int:
+    opts = _options(args)
     if args.transport == "memory":
-        from common.run import run_memory
+        from etc_cosim.shell.reference import StalledError, run_memory
 
-        out = run_memory(sc)
+        try:
+            out = run_memory(sc, progress=not args.quiet)
+        except StalledError as exc:
+            print(f"etc-cosim run: {exc}", file=sys.stderr)
+            return 1
         write_outputs(out.report, out.trace, args)
         return 0
-    from common.launch import launch
+    from etc_cosim.shell.launch import launch
 
     role_args = _passthrough(args, ("scenario", "overrides", "clock", "timeout_s", "apply_at",
                                     "lowlatency", "lease_ms", "secure"))
@@ -327,9 +379,13 @@ def _run(args: argparse.Namespace, sc: Scenario) -> int:
                                        "rerun_serve"))
     if monitor_args:
         plant_args.append("--monitor")
-    timeout = args.run_timeout_s or 120.0 + 5.0 * sc.run.duration_s
-    return launch(role_args, plant_args, args.connect, timeout, args.lowlatency, monitor_args,
-                  args.secure)
+    timeout = args.run_timeout_s or opts.run_timeout_s(sc.run.duration_s)
+    try:
+        return launch(role_args, plant_args, args.connect, timeout, args.lowlatency,
+                      monitor_args, args.secure, opts)
+    except RuntimeError as exc:   # the local router did not come up
+        print(f"etc-cosim run: {exc}", file=sys.stderr)
+        return 1
 
 
 def _passthrough(args: argparse.Namespace, names: tuple[str, ...]) -> list[str]:
@@ -351,27 +407,24 @@ def _passthrough(args: argparse.Namespace, names: tuple[str, ...]) -> list[str]:
 
 
 def _role(args: argparse.Namespace, sc: Scenario) -> int:
-    from common.roles import RoleOptions, serve_plant, serve_responder
-    from common.transport import NetConfig, TransportError
+    from etc_cosim.shell.roles import serve_plant, serve_responder
+    from etc_cosim.wire.transport import NetConfig, TransportError
 
     mode = "client" if args.secure else args.mode
     listen = args.listen or (["tcp/127.0.0.1:0"] if mode == "peer" else [])
     extra = {"transport/link/tx/lease": args.lease_ms} if args.lease_ms else {}
     net = NetConfig(mode, tuple(listen), tuple(args.connect), lowlatency=args.lowlatency,
                     extra=extra, secure=args.secure, identity=args.command)
-    if not 0.0 < args.apply_at < 1.0:
-        raise ConfigError(f"--apply-at = {args.apply_at!r}: must be in (0, 1)")
-    opts = RoleOptions(net, clock=args.clock, timeout_s=args.timeout_s, apply_at=args.apply_at,
-                       startup_timeout_s=args.startup_timeout_s,
-                       pin_cpu=None if args.no_pin else args.pin_cpu)
+    opts = _options(args)
     try:
-        if args.command == "monitor":
-            from common.roles import serve_monitor
+        if args.command == MONITOR:
+            from etc_cosim.shell.monitor_role import serve_monitor
 
-            return serve_monitor(sc, opts, _sink(args))
-        if args.command != "plant":
-            return serve_responder(sc, args.command, opts)
-        result = serve_plant(sc, opts, monitored=args.monitor)
+            return serve_monitor(sc, net, opts, _sink(args))
+        if args.command != PLANT:
+            return serve_responder(sc, args.command, net, opts)
+        monitored = args.monitor or os.environ.get(MONITOR_ENV, "0") == "1"
+        result = serve_plant(sc, net, opts, monitored=monitored, progress=not args.quiet)
     except TransportError as exc:
         print(f"etc-cosim {args.command}: {exc}", file=sys.stderr)
         return 1

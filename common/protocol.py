@@ -1,4 +1,5 @@
-"""The messages the nodes exchange, as plain immutable records (no I/O here).
+"""What the nodes and the transports agree on: role and link names, the message records, the
+Node interface. Plain Python, no I/O: the nodes import this, never the wire.
 
 Joint indices are 0-based. `k` is the sample index (t_k = k h); `seq` numbers the messages of
 one link and joint, from 0.
@@ -6,9 +7,22 @@ one link and joint, from 0.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
-from common.arm import Vec
+from etc_cosim.core.arm import Vec
+
+# The roles of a run, each a process of its own (the monitor only listens).
+PLANT, OBSERVER, CONTROLLER, MONITOR = "plant", "observer", "controller", "monitor"
+ROLES = (PLANT, OBSERVER, CONTROLLER)
+PEERS = (OBSERVER, CONTROLLER)             # the roles the plant waits for
+
+# The links. Measurement and estimate form the plant-side bus; sample and command are gated.
+MEASUREMENT, ESTIMATE, SAMPLE, COMMAND = "measurement", "estimate", "sample", "command"
+NOCOMMAND = "nocommand"                    # the lockstep's sync channel, per joint
+TRUTH = "truth"                            # ground truth for the monitor, never control traffic
+LINKS = (MEASUREMENT, ESTIMATE, SAMPLE, COMMAND)
+GATED = (SAMPLE, COMMAND)
+PER_JOINT = (SAMPLE, COMMAND, NOCOMMAND)
 
 
 class Measurement(NamedTuple):
@@ -84,3 +98,22 @@ class Rejected(ValueError):
     def __init__(self, reason: str, detail: str):
         super().__init__(f"{reason}: {detail}")
         self.reason = reason
+
+
+Out = tuple[str, int | None, Message]      # what a node sends: (link, joint or None, message)
+
+
+class Node(Protocol):
+    """A state machine: messages in, messages out. It knows nothing of how they travel."""
+
+    name: str
+    subscriptions: tuple[str, ...]
+    publications: tuple[str, ...]
+
+    def start(self) -> list[Out]: ...
+
+    def handle(self, link: str, msg: Message) -> list[Out]: ...
+
+    def lost(self, link: str, msg: Message) -> list[Out]:
+        """An impairment dropped `msg` on its way here."""
+        ...

@@ -18,7 +18,12 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-ROLES = ("observer", "controller", "plant")
+from etc_cosim.protocol import MONITOR, PLANT, ROLES
+from etc_cosim.shell.options import Options
+
+# How a child process is started: this interpreter, with `-P` so that the working directory is
+# not put first on sys.path (a folder holding a `etc_cosim/` of its own cannot hijack the run).
+ETC_COSIM = (sys.executable, "-P", "-m", "etc_cosim")
 
 
 @dataclass
@@ -34,21 +39,20 @@ def free_port() -> int:
 
 
 def _spawn(role: str, args: list[str], **kw: Any) -> Child:
-    cmd = [sys.executable, "-m", "common.cli", role, *args]
-    return Child(role, subprocess.Popen(cmd, start_new_session=True, **kw))
+    return Child(role, subprocess.Popen([*ETC_COSIM, role, *args], start_new_session=True, **kw))
 
 
-def _start_router(endpoint: str, timeout_s: float, lowlatency: bool,
-                  secure: str | None = None) -> Child:
+def _start_router(endpoint: str, lowlatency: bool, secure: str | None, opts: Options) -> Child:
     args = ["--listen", endpoint, *(["--lowlatency"] if lowlatency else []),
             *(["--secure", secure] if secure else [])]
     router = _spawn("router", args, stdout=subprocess.PIPE, text=True)
-    assert router.proc.stdout is not None
-    ready, _, _ = select.select([router.proc.stdout], [], [], timeout_s)
-    line = router.proc.stdout.readline() if ready else ""
+    out = router.proc.stdout
+    ready = select.select([out], [], [], opts.router_start_s)[0] if out is not None else []
+    line = out.readline() if ready and out is not None else ""
     if not line.startswith("router ready"):
-        _stop_all([router], 2.0)
-        raise RuntimeError(f"the router did not come up on {endpoint} within {timeout_s:g} s")
+        _stop_all([router], opts.infra_stop_s)
+        raise RuntimeError(f"the router did not come up on {endpoint} within "
+                           f"{opts.router_start_s:g} s")
     return router
 
 
@@ -67,30 +71,30 @@ def _stop_all(children: list[Child], grace_s: float) -> None:
 
 def launch(role_args: list[str], plant_args: list[str], connect: str | None,
            run_timeout_s: float, lowlatency: bool, monitor_args: list[str] | None = None,
-           secure: str | None = None) -> int:
+           secure: str | None = None, opts: Options | None = None) -> int:
     """Start (a router and) the roles, wait for the plant, stop everything; the plant's code."""
     interrupted = []
 
     def on_signal(signum: int, _frame: Any) -> None:
         interrupted.append(signum)
 
+    opts = opts or Options()
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     infra: list[Child] = []
     roles: list[Child] = []
     try:
         if connect is None:
             connect = f"{'tls' if secure else 'tcp'}/127.0.0.1:{free_port()}"
-            infra.append(_start_router(connect, timeout_s=30.0, lowlatency=lowlatency,
-                                       secure=secure))
+            infra.append(_start_router(connect, lowlatency, secure, opts))
         net = ["--connect", connect, *([] if secure else ["--listen", "tcp/127.0.0.1:0"])]
         if monitor_args:   # on another CPU than the roles: it must never slow them down
-            infra.append(_spawn("monitor", [*_other_cpu(role_args), *net, *monitor_args]))
-        for role in ROLES:
-            roles.append(_spawn(role, [*role_args, *net, *(plant_args if role == "plant" else [])]))
-        code = _watch(roles, run_timeout_s, interrupted)
+            infra.append(_spawn(MONITOR, [*_other_cpu(role_args), *net, *monitor_args]))
+        for role in (*(r for r in ROLES if r != PLANT), PLANT):   # the plant last: it waits
+            roles.append(_spawn(role, [*role_args, *net, *(plant_args if role == PLANT else [])]))
+        code = _watch(roles, run_timeout_s, interrupted, opts)
         if monitor_args:
             try:
-                infra[-1].proc.wait(timeout=120)   # let it finish writing the recording
+                infra[-1].proc.wait(timeout=opts.monitor_finish_s)   # let it finish recording
             except subprocess.TimeoutExpired:
                 print("etc-cosim run: the monitor did not finish its recording", file=sys.stderr)
                 code = code or 1
@@ -98,8 +102,8 @@ def launch(role_args: list[str], plant_args: list[str], connect: str | None,
                 code = code or (1 if infra[-1].proc.returncode else 0)
         return code
     finally:
-        _stop_all(roles, grace_s=10.0)
-        _stop_all(infra, grace_s=5.0)
+        _stop_all(roles, opts.roles_stop_s)
+        _stop_all(infra, opts.infra_stop_s)
         for s, h in old.items():
             signal.signal(s, h)
 
@@ -114,7 +118,8 @@ def _other_cpu(role_args: list[str]) -> list[str]:
     return [*role_args[:i + 1], str(others[0] if others else cpus[0]), *role_args[i + 2:]]
 
 
-def _watch(roles: list[Child], run_timeout_s: float, interrupted: list[int]) -> int:
+def _watch(roles: list[Child], run_timeout_s: float, interrupted: list[int],
+           opts: Options) -> int:
     plant = roles[-1]
     deadline = time.monotonic() + run_timeout_s
     asked_to_stop = False
@@ -124,7 +129,7 @@ def _watch(roles: list[Child], run_timeout_s: float, interrupted: list[int]) -> 
             if code not in (None, 0):
                 print(f"etc-cosim run: the {c.role} failed (exit code {code}); stopping the run",
                       file=sys.stderr)
-                _stop_all([plant], grace_s=15.0)
+                _stop_all([plant], opts.plant_stop_s)
                 return 1
         if (interrupted or time.monotonic() > deadline) and not asked_to_stop:
             if not interrupted:
@@ -132,13 +137,13 @@ def _watch(roles: list[Child], run_timeout_s: float, interrupted: list[int]) -> 
                       file=sys.stderr)
             plant.proc.send_signal(signal.SIGTERM)   # the plant still writes what it has
             asked_to_stop = True
-            deadline = time.monotonic() + 15.0
+            deadline = time.monotonic() + opts.plant_stop_s
         elif asked_to_stop and time.monotonic() > deadline:
             plant.proc.kill()
-        time.sleep(0.02)
+        time.sleep(opts.watch_poll_s)
     for c in roles[:-1]:   # they leave when the plant ends the run
         try:
-            c.proc.wait(timeout=10.0)
+            c.proc.wait(timeout=opts.peers_leave_s)
         except subprocess.TimeoutExpired:
             print(f"etc-cosim run: the {c.role} did not leave after the run", file=sys.stderr)
             return 1

@@ -15,8 +15,21 @@ from typing import Any
 
 import msgpack
 
-from common.keys import COMMAND, ESTIMATE, MEASUREMENT, NOCOMMAND, SAMPLE, TRUTH
-from common.messages import Command, Estimate, Measurement, Message, NoCommand, Sample, Truth
+from etc_cosim.protocol import (
+    COMMAND,
+    ESTIMATE,
+    MEASUREMENT,
+    NOCOMMAND,
+    SAMPLE,
+    TRUTH,
+    Command,
+    Estimate,
+    Measurement,
+    Message,
+    NoCommand,
+    Sample,
+    Truth,
+)
 
 VERSION = 1
 MAX_ABS = 1e9   # no angle, rate, torque or time of a sane run comes near; beyond it pow() overflows

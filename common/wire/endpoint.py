@@ -10,32 +10,16 @@ import contextlib
 import heapq
 import logging
 from collections.abc import Callable
-from typing import Protocol
 
-from common.impair import LinkModel
-from common.keys import Keys
-from common.ledger import Ledger
-from common.messages import Message, Rejected
-from common.schema import Codec, SchemaError
+from etc_cosim.protocol import Message, Node, Out, Rejected
+from etc_cosim.wire.impair import LinkModel
+from etc_cosim.wire.keys import Keys
+from etc_cosim.wire.ledger import Ledger
+from etc_cosim.wire.schema import Codec, SchemaError
 
 log = logging.getLogger(__name__)
 
-Out = tuple[str, int | None, Message]      # (link, joint or None, message)
 Wire = tuple[str, bytes]                   # (key, payload)
-
-
-class Node(Protocol):
-    name: str
-    subscriptions: tuple[str, ...]
-    publications: tuple[str, ...]
-
-    def start(self) -> list[Out]: ...
-
-    def handle(self, link: str, msg: Message) -> list[Out]: ...
-
-    def lost(self, link: str, msg: Message) -> list[Out]:
-        """An impairment dropped `msg` on its way here."""
-        ...
 
 
 class Endpoint:

@@ -1,0 +1,1 @@
+"""Outputs: the report, figures, the Rerun monitor, interface counters, progress."""

@@ -1,0 +1,1 @@
+"""Security: certificates and the router's access-control list."""

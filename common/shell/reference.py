@@ -1,0 +1,50 @@
+"""The reference run: all three nodes in one process on the in-memory bus."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from etc_cosim.config import Scenario
+from etc_cosim.outputs import report
+from etc_cosim.outputs.progress import Progress
+from etc_cosim.shell import wiring
+from etc_cosim.wire import memory
+from etc_cosim.wire.endpoint import Endpoint
+from etc_cosim.wire.keys import Keys
+from etc_cosim.wire.schema import Codec
+
+
+class StalledError(RuntimeError):
+    """The in-memory run stopped before its last sample (nothing left in flight)."""
+
+
+@dataclass
+class Outcome:
+    report: dict[str, Any]
+    trace: dict[str, np.ndarray]
+
+
+def run_memory(sc: Scenario, progress: bool = False) -> Outcome:
+    """Run the scenario in this process and return its report and trace."""
+    n = sc.arm.n_joints
+    codec, keys = Codec(sc.run.run_id, n), Keys(sc.run.run_id, n)
+    plant = wiring.plant(sc)
+    endpoints = [Endpoint(node, codec, keys, wiring.impairments(sc, node.subscriptions))
+                 for node in (plant, wiring.observer(sc), wiring.controller(sc))]
+    bar = Progress(plant.samples, sc.run.period_s, enabled=progress)
+    t0 = time.perf_counter()
+    try:
+        memory.run(endpoints, tick=lambda: bar.update(plant.k))
+    finally:
+        bar.close()
+    wall = time.perf_counter() - t0
+    if not plant.done:
+        raise StalledError(f"the run stalled at sample {plant.k} of {plant.samples}")
+    trace = plant.trace.arrays()
+    ledgers = {ep.node.name: ep.ledger.to_dict() for ep in endpoints}
+    extra = {"plant": plant.counters()}
+    return Outcome(report.build(sc, trace, ledgers, wall, "memory", extra), trace)

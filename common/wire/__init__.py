@@ -1,0 +1,2 @@
+"""The wire: key expressions, the msgpack schema, the ledger, endpoints, the in-memory bus,
+impairments and the Zenoh transport."""
