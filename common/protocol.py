@@ -15,6 +15,7 @@ from etc_cosim.core.arm import Vec
 PLANT, OBSERVER, CONTROLLER, MONITOR = "plant", "observer", "controller", "monitor"
 ROLES = (PLANT, OBSERVER, CONTROLLER)
 PEERS = (OBSERVER, CONTROLLER)             # the roles the plant waits for
+ROUTER = "router"                          # not a node, but an identity with a certificate
 
 # The links. Measurement and estimate form the plant-side bus; sample and command are gated.
 MEASUREMENT, ESTIMATE, SAMPLE, COMMAND = "measurement", "estimate", "sample", "command"

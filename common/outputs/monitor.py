@@ -62,9 +62,9 @@ def blueprint(n: int) -> rrb.Blueprint:
 
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Vertical(per_joint("q", "q and x_d (Figs. 2-3)"),
+            rrb.Vertical(per_joint("q", "q and x_d (Figs. 3-4)"),
                          per_joint("e_p", "tracking error e_p"),
-                         per_joint("tau", "torque tau (Figs. 4-5)")),
+                         per_joint("tau", "torque tau (Fig. 5)")),
             rrb.Vertical(per_joint("w_err", "|w - w_hat| (Figs. 6-7)"),
                          rrb.TimeSeriesView(name="inter-event times (Figs. 8-9)",
                                             origin="/events"),

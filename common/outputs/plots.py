@@ -69,7 +69,7 @@ def paper_figures(trace: dict[str, np.ndarray], out_dir: Path) -> list[Path]:
         axes[j, 1].set_ylabel(f"|e_p{j + 1}| [rad]")
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
-    fig.suptitle("trajectory tracking (Figs. 2-3)")
+    fig.suptitle("trajectory tracking (Figs. 3-4)")
     save(fig, "tracking.png")
 
     fig, axes = plt.subplots(n, 1, figsize=(11, 2.4 * n), squeeze=False)
@@ -77,7 +77,7 @@ def paper_figures(trace: dict[str, np.ndarray], out_dir: Path) -> list[Path]:
         axes[j, 0].plot(t, trace["tau"][:, j], lw=0.6)
         axes[j, 0].set_ylabel(f"tau{j + 1} [N m]")
     axes[-1, 0].set_xlabel("t [s]")
-    fig.suptitle("control torque (Figs. 4-5, 13-14)")
+    fig.suptitle("control torque (Fig. 5)")
     save(fig, "torque.png")
 
     fig, axes = plt.subplots(n, 2, figsize=(11, 2.6 * n), squeeze=False)

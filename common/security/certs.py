@@ -18,7 +18,9 @@ from cryptography.hazmat.primitives import hashes, serialization
 from cryptography.hazmat.primitives.asymmetric import ec
 from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
-ROLES = ("router", "plant", "observer", "controller", "monitor")
+from etc_cosim.protocol import MONITOR, ROLES, ROUTER
+
+IDENTITIES = (ROUTER, *ROLES, MONITOR)   # one certificate each
 CA_DAYS, ROLE_DAYS = 5 * 365, 365
 
 
@@ -87,6 +89,6 @@ def make_all(out: Path, sans: tuple[str, ...] = ()) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     os.chmod(out, 0o700)
     ca_key, ca = make_ca(out)
-    for role in ROLES:
+    for role in IDENTITIES:
         make_role(out, role, ca_key, ca, sans)
     return sorted(out.iterdir())

@@ -17,7 +17,7 @@ import numpy as np
 from etc_cosim import config
 from etc_cosim.config import ConfigError, Scenario
 from etc_cosim.outputs import report
-from etc_cosim.protocol import MONITOR, PLANT, ROLES
+from etc_cosim.protocol import MONITOR, PLANT, ROLES, ROUTER
 from etc_cosim.shell.options import DEFAULTS, OptionError, Options
 
 DESCRIPTION = """\
@@ -267,7 +267,7 @@ def _router(args: argparse.Namespace) -> int:
     extra = {"access_control": access_control("*", 0)} if args.secure else {}
     return serve_router(NetConfig("router", tuple(args.listen), tuple(args.connect),
                                   lowlatency=args.lowlatency, extra=extra, secure=args.secure,
-                                  identity="router"))
+                                  identity=ROUTER))
 
 
 def _plot(args: argparse.Namespace) -> int:
@@ -333,7 +333,7 @@ def _router_config(args: argparse.Namespace) -> int:
     from etc_cosim.wire.transport import NetConfig, config_file
 
     net = NetConfig("router", tuple(args.listen), extra={"access_control": access_control("*", 0)},
-                    secure=args.certs_dir, identity="router")
+                    secure=args.certs_dir, identity=ROUTER)
     args.out.write_text(json.dumps(config_file(net), indent=1) + "\n")
     print(args.out)
     return 0
@@ -345,7 +345,7 @@ def _probe(args: argparse.Namespace) -> int:
 
     key = Keys(args.run_id, 0).alive(args.role)
     try:
-        net = NetConfig("client", (), tuple(args.connect), secure=args.secure, identity="monitor")
+        net = NetConfig("client", (), tuple(args.connect), secure=args.secure, identity=MONITOR)
         live = token_present(net, key, args.timeout_s)
     except TransportError as exc:
         print(f"etc-cosim probe: {exc}", file=sys.stderr)

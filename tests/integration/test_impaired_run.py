@@ -67,9 +67,9 @@ def test_zenoh_equals_memory_bit_for_bit_under_impairments(tmp_path):
     assert rep["plant"] == mem.report["plant"]
 
 
-# Once in about eight full-suite runs this realtime run crawled (320 samples in 130 s) and timed
-# out; it never did alone. Until that stall is understood it runs with `-m slow`, not in CI.
-@pytest.mark.slow
+@pytest.mark.quarantine(reason="once in about eight full-suite runs this realtime run crawled "
+                               "(320 samples in 130 s) and timed out; it never did alone. Until "
+                               "that stall is understood it runs with `-m quarantine` only")
 def test_realtime_applies_impairments_in_wall_time(tmp_path):
     cli("run", "--clock", "realtime", "--set", "run.duration_s=2",
         "--set", "impair.command.delay_ms=3", "--set", "impair.sample.loss=0.2",

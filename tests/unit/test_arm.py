@@ -2,7 +2,7 @@
 
 Every check here is a property the physics demands (symmetry and definiteness of M, skew-symmetry
 of M' - 2C, G = dP/dq, J = d tip / dq) or an independent re-derivation (the closed form of
-EQUATIONS.md section 1 typed again here, centre-of-mass Jacobians by finite differences).
+docs/equations.md typed again here, centre-of-mass Jacobians by finite differences).
 """
 
 import math
@@ -260,7 +260,7 @@ def test_chain_with_paper_parameters_equals_two_link_closed_form(state):
 @settings(max_examples=60, deadline=None)
 @given(states(2))
 def test_two_link_closed_form_matches_equations_sheet(state):
-    """M, C, G, J exactly as printed in EQUATIONS.md section 1 (with G1's m1 r1 correction)."""
+    """M, C, G, J exactly as in docs/equations.md (with G1's m1 r1 correction)."""
     (q1, q2), (qd1, qd2) = state
     m1, m2 = PAPER.m
     l1, l2 = PAPER.l

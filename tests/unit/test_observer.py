@@ -1,5 +1,5 @@
 """The fixed-time disturbance observer (13)-(19): the error identity (23), convergence from a wrong
-start, and the discretisation claim of EQUATIONS.md section 2 (Euler stalls, trapezoid does not).
+start, and the discretisation claim of docs/equations.md (Euler stalls, trapezoid does not).
 
 The observer is fed what the plant node feeds it: at sample k, q, q' and the acceleration q''
 measured under the torque held over the last period, plus that torque.
@@ -91,7 +91,7 @@ def test_trapezoid_chi1_update_reaches_the_papers_2e_8_level():
 
 
 def test_euler_chi1_update_stalls_near_1e_5_and_trapezoid_is_100x_better():
-    """EQUATIONS.md section 2: explicit Euler at 1 ms stalls near 1e-5 N m (a bias of ~h/2 chi2'),
+    """docs/equations.md: explicit Euler at 1 ms stalls near 1e-5 N m (a bias of ~h/2 chi2'),
     the trapezoid update of chi1_hat does not. Measured here: Euler ~3e-6..1e-5, trapezoid ~5e-9.
     """
     euler = window(errors("euler", 0.5), 5.0, 8.0).max()
