@@ -7,7 +7,9 @@ field and the value. Every assumption the paper leaves open is a named setting h
 
 from __future__ import annotations
 
+import json
 import math
+import re
 import tomllib
 import typing
 from dataclasses import asdict, dataclass, field, fields, is_dataclass
@@ -218,6 +220,18 @@ class ImpairConfig:
 
 
 @dataclass(frozen=True)
+class MonteCarloConfig:
+    """`etc-cosim montecarlo`: how many runs, the master seed, and what each run draws."""
+
+    runs: int = 100
+    seed: int = 0
+    draw: tuple[str, ...] = ()         # "KEY=DIST(ARGS)", e.g. "initial.q[0]=uniform(-0.5, 0.5)"
+
+    def __post_init__(self) -> None:
+        _check(self.runs >= 1, "montecarlo.runs", self.runs, "must be >= 1")
+
+
+@dataclass(frozen=True)
 class Scenario:
     run: RunConfig = field(default_factory=RunConfig)
     arm: ArmConfig = field(default_factory=ArmConfig)
@@ -228,6 +242,7 @@ class Scenario:
     control: ControlConfig = field(default_factory=ControlConfig)
     trigger: TriggerConfig = field(default_factory=TriggerConfig)
     impair: ImpairConfig = field(default_factory=ImpairConfig)
+    montecarlo: MonteCarloConfig = field(default_factory=MonteCarloConfig)
 
     def __post_init__(self) -> None:
         n = self.arm.n_joints
@@ -243,7 +258,11 @@ class Scenario:
 
 
 def load(path: str | Path | None = None, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
-    """Defaults <- TOML file <- `section.key=value` overrides."""
+    """Defaults <- TOML file <- `section.key=value` overrides.
+
+    An override may name one entry of a list setting: `initial.q[1]=0.2`,
+    `trajectory.amplitude[0][0]=0.3`; the other entries keep their value.
+    """
     data: dict[str, Any] = {}
     if path is not None:
         try:
@@ -252,26 +271,103 @@ def load(path: str | Path | None = None, overrides: list[str] | tuple[str, ...] 
         except (OSError, tomllib.TOMLDecodeError) as exc:
             raise ConfigError(f"scenario file {str(path)!r}: {exc}") from exc
     for item in overrides:
-        names, value = _parse_override(item)
+        names, index, value = _parse_override(item)
         table = data
         for i, part in enumerate(names[:-1]):
             table = table.setdefault(part, {})
             if not isinstance(table, dict):
                 raise ConfigError(f"{'.'.join(names[:i + 1])} = {table!r}: expected a table")
+        if index:
+            current = table[names[-1]] if names[-1] in table else _default(names)
+            value = _with_entry(current, index, value, item.partition("=")[0].strip())
         table[names[-1]] = value
     return _build(Scenario, data, "")
 
 
-def _parse_override(item: str) -> tuple[list[str], Any]:
+def from_dict(data: dict[str, Any]) -> Scenario:
+    """A scenario from the nested form of `Scenario.to_dict()` (or any part of it)."""
+    return _build(Scenario, data, "")
+
+
+def dumps(sc: Scenario) -> str:
+    """The scenario as a TOML document that `load` reads back to an equal scenario."""
+    lines: list[str] = []
+
+    def table(name: str, d: dict[str, Any]) -> None:
+        lines.append(f"[{name}]")
+        subs = {k: v for k, v in d.items() if isinstance(v, dict)}
+        lines.extend(f"{k} = {toml_value(v)}" for k, v in d.items() if k not in subs)
+        lines.append("")
+        for k, v in subs.items():
+            table(f"{name}.{k}", v)
+
+    for name, d in sc.to_dict().items():
+        table(name, d)
+    return "\n".join(lines)
+
+
+def toml_value(v: Any) -> str:
+    """A value as TOML writes it (what `--set` and scenario files read)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int | float):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    return "[" + ", ".join(toml_value(x) for x in v) + "]"
+
+
+_INDEX = re.compile(r"^(\w+)((?:\[\d+\])+)$")
+
+
+def _parse_override(item: str) -> tuple[list[str], tuple[int, ...], Any]:
     name, sep, text = item.partition("=")
     path = [p.strip() for p in name.split(".")]
     if not sep or len(path) < 2 or not all(path):
         raise ConfigError(f"--set {item!r}: expected section.key=value")
+    index: tuple[int, ...] = ()
+    m = _INDEX.match(path[-1])
+    if m:
+        path[-1] = m.group(1)
+        index = tuple(int(i) for i in re.findall(r"\d+", m.group(2)))
+    elif "[" in path[-1]:
+        raise ConfigError(f"--set {item!r}: expected section.key[index]=value")
     try:
         value = tomllib.loads(f"v = {text.strip()}")["v"]
     except tomllib.TOMLDecodeError:
         value = text.strip()  # a bare word is a string: --set arm.model=chain
-    return path, value
+    return path, index, value
+
+
+def _default(names: list[str]) -> Any:
+    """The built-in value of the setting at `names`."""
+    node: Any = Scenario()
+    for i, part in enumerate(names):
+        if not is_dataclass(node) or part not in {f.name for f in fields(node)}:
+            raise ConfigError(f"{'.'.join(names[:i + 1])}: unknown setting")
+        node = getattr(node, part)
+    return node
+
+
+def _with_entry(current: Any, index: tuple[int, ...], value: Any, name: str) -> list:
+    """A copy of the list `current` with the entry at `index` replaced by `value`."""
+    def as_list(v: Any) -> Any:
+        return [as_list(x) for x in v] if isinstance(v, list | tuple) else v
+
+    out = as_list(current)
+    node = out
+    for depth, i in enumerate(index):
+        if not isinstance(node, list):
+            entry = name.split("[")[0] + "".join(f"[{j}]" for j in index[:depth])
+            raise ConfigError(f"{name} = {value!r}: {entry} is not a list")
+        if i >= len(node):
+            raise ConfigError(f"{name} = {value!r}: index {i} out of range "
+                              f"({len(node)} entries)")
+        if depth == len(index) - 1:
+            node[i] = value
+        else:
+            node = node[i]
+    return out
 
 
 def _build(cls: Any, data: Any, prefix: str) -> Any:

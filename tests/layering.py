@@ -53,7 +53,7 @@ _PURE = {"__future__", "math", "dataclasses", "typing", "numpy", "functools", "c
 EXTERNAL: dict[str, set[str] | None] = {
     "package": set(),
     "core": _PURE,
-    "config": _PURE | {"tomllib", "pathlib"},
+    "config": _PURE | {"tomllib", "pathlib", "json", "re"},
     "protocol": _PURE,
     "nodes": _PURE,
     "wire": None,

@@ -19,21 +19,30 @@ def _pyplot():
     return plt
 
 
-def heat_map(grid: np.ndarray, losses: list[float], delays: list[float], title: str,
-             path: Path) -> None:
-    """grid[i, j] at loss losses[i] (rows) and delay delays[j] (columns), annotated."""
+def _label(v: Any) -> str:
+    return f"{v:g}" if isinstance(v, int | float) else str(v)
+
+
+def heat_map(grid: np.ndarray, losses: list[Any], delays: list[Any], title: str,
+             path: Path, row_label: str = "loss probability on each gated link",
+             col_label: str = "delay on each gated link [ms]") -> None:
+    """grid[i, j] at row value losses[i] and column value delays[j], annotated."""
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(1.1 * len(delays) + 2.5, 0.7 * len(losses) + 2.0))
+    annotate = max(grid.shape) <= 12          # beyond that the numbers crowd each other out
+    fig, ax = plt.subplots(figsize=(min(1.1 * len(delays) + 2.5, 10.0),
+                                    min(0.7 * len(losses) + 2.0, 8.5)))
     positive = np.isfinite(grid) & (grid > 0)
     use_log = bool(positive.all()) and grid[positive].max() / grid[positive].min() > 100
     shown = np.log10(grid) if use_log else grid
     im = ax.imshow(shown, origin="lower", aspect="auto", cmap="viridis")
-    ax.set_xticks(range(len(delays)), [f"{d:g}" for d in delays])
-    ax.set_yticks(range(len(losses)), [f"{lo:g}" for lo in losses])
-    ax.set_xlabel("delay on each gated link [ms]")
-    ax.set_ylabel("loss probability on each gated link")
-    ax.set_title(title + (" (colour: log10)" if use_log else ""))
-    for i in range(len(losses)):
+    cstep, rstep = -(-len(delays) // 11), -(-len(losses) // 11)
+    ax.set_xticks(range(0, len(delays), cstep), [_label(d) for d in delays[::cstep]])
+    ax.set_yticks(range(0, len(losses), rstep), [_label(lo) for lo in losses[::rstep]])
+    ax.set_xlabel(col_label)
+    ax.set_ylabel(row_label)
+    ax.set_title(title + (" (colour: log10)" if use_log else "")
+                 + ("\nblank: NaN" if not np.isfinite(grid).all() else ""))
+    for i in range(len(losses) if annotate else 0):
         for j in range(len(delays)):
             v = grid[i, j]
             ax.text(j, i, f"{v:.2g}" if abs(v) < 1e4 else f"{v:.0f}", ha="center", va="center",

@@ -8,6 +8,7 @@ import json
 import logging
 import os
 import sys
+from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -17,7 +18,9 @@ import numpy as np
 from etc_cosim import config
 from etc_cosim.config import ConfigError, Scenario
 from etc_cosim.outputs import report
+from etc_cosim.outputs.store import StoreError
 from etc_cosim.protocol import MONITOR, PLANT, ROLES, ROUTER
+from etc_cosim.shell.batch import ExecutorError
 from etc_cosim.shell.options import DEFAULTS, OptionError, Options
 
 DESCRIPTION = """\
@@ -29,6 +32,7 @@ controller->actuator links carry a message, and every message and byte is counte
 periodic transmission. A single-process reference run gives the same trace, bit for bit."""
 
 MONITOR_ENV = "ETC_COSIM_MONITOR"   # compose's switch for the monitor profile
+SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
 
 EPILOG = """\
 examples:
@@ -141,19 +145,37 @@ def _parser() -> argparse.ArgumentParser:
     ce.add_argument("--san", action="append", default=[],
                     help="another host name or address for every certificate (repeatable)")
 
-    sw = sub.add_parser("sweep", help="run a scenario over a grid of loss, delay and seeds")
+    sw = sub.add_parser("sweep", help="run a scenario over a grid of settings (by default "
+                                      "loss x delay x seeds)")
     _scenario_args(sw)
-    sw.add_argument("--loss", type=_floats, default=[0.0, 0.05, 0.1, 0.2, 0.4],
-                    help="loss probabilities, comma-separated (default 0,0.05,0.1,0.2,0.4)")
-    sw.add_argument("--delay-ms", type=_floats, default=[0.0, 1.0, 2.0, 5.0, 10.0, 20.0],
-                    help="delays in ms, comma-separated (default 0,1,2,5,10,20)")
-    sw.add_argument("--seeds", type=int, default=3, help="impairment seeds per cell")
+    sw.add_argument("--vary", action="append", default=[], metavar="KEY=V1,V2,...",
+                    help="an axis of the grid: any setting, with values or START:STOP:COUNT, "
+                         "e.g. trigger.rho_p=[0.1,0.4],[0.01,0.01] or initial.q[0]=-0.5:0.5:21 "
+                         "(repeatable)")
+    sw.add_argument("--loss", type=_floats, metavar="P1,P2,...",
+                    help="loss probabilities on the gated links (default, without --vary: "
+                         "0,0.05,0.1,0.2,0.4)")
+    sw.add_argument("--delay-ms", type=_floats, metavar="D1,D2,...",
+                    help="delays in ms on the gated links (default, without --vary: "
+                         "0,1,2,5,10,20)")
+    sw.add_argument("--seeds", type=int,
+                    help="impairment seeds per grid point (default 3 without --vary, else 1)")
     sw.add_argument("--links", default="sample,command",
-                    help="the gated links to impair (default both)")
-    sw.add_argument("--transport", choices=("memory", "zenoh"), default="memory")
-    sw.add_argument("--jobs", type=int, help="parallel runs (default: CPUs for memory, 1 for "
-                                             "zenoh)")
-    sw.add_argument("--out", type=Path, default=Path("out/sweep"), help="output folder")
+                    help="the gated links --loss and --delay-ms impair (default both)")
+    _batch_args(sw, Path("out/sweep"))
+
+    mc = sub.add_parser("montecarlo", help="N runs with settings drawn from distributions: the "
+                                           "distribution of every figure")
+    _scenario_args(mc)
+    mc.add_argument("--runs", type=int, help="how many runs (default: montecarlo.runs of the "
+                                             "scenario, 100)")
+    mc.add_argument("--seed", type=int, help="the master seed (default: montecarlo.seed, 0)")
+    mc.add_argument("--draw", action="append", default=[], metavar="KEY=DIST(ARGS)",
+                    help="draw a setting per run: uniform(LOW, HIGH), normal(MEAN, STD), "
+                         "integers(LOW, HIGH), choice(V1, V2, ...); e.g. "
+                         "'initial.q[0]=uniform(-0.5, 0.5)' (repeatable; adds to the "
+                         "scenario's montecarlo.draw)")
+    _batch_args(mc, Path("out/montecarlo"))
 
     pl = sub.add_parser("plot", help="the paper's figures as PNG files, from a --trace file")
     pl.add_argument("trace_file", type=Path, metavar="TRACE.npz")
@@ -193,6 +215,20 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _batch_args(p: argparse.ArgumentParser, out: Path) -> None:
+    p.add_argument("--transport", choices=("memory", "zenoh"), default="memory")
+    p.add_argument("--jobs", type=int, metavar="N",
+                   help="workers of the embedded Dask cluster (default: one per CPU for memory, "
+                        "1 for zenoh)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help=f"run on this Dask scheduler instead (default: ${SCHEDULER_ENV} if set, "
+                        "else an embedded cluster)")
+    p.add_argument("--out", type=Path, default=out, help=f"output folder (default {out})")
+    p.add_argument("--fresh", action="store_true",
+                   help="discard the runs already stored in --out instead of reusing them")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or cluster line")
+
+
 def _rerun_args(p: argparse.ArgumentParser) -> None:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--rerun-save", metavar="PATH", help="record to an .rrd file (headless)")
@@ -221,6 +257,9 @@ def main(argv: list[str] | None = None) -> int:
     except OptionError as exc:
         print(f"etc-cosim: bad option: {exc}", file=sys.stderr)
         return 2
+    except (StoreError, ExecutorError) as exc:
+        print(f"etc-cosim {args.command}: {exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         return 130
 
@@ -242,6 +281,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         return _wire_report(args)
     if args.command == "sweep":
         return _sweep(args)
+    if args.command == "montecarlo":
+        return _montecarlo(args)
     if args.command == "plot":
         return _plot(args)
     sc = _load(args)
@@ -297,17 +338,64 @@ def _sweep(args: argparse.Namespace) -> int:
 
     links = tuple(x.strip() for x in args.links.split(","))
     bad = [x for x in links if x not in ("sample", "command")]
-    if bad or args.seeds < 1:
-        raise ConfigError(f"--links {args.links!r} / --seeds {args.seeds}: links are sample "
-                          "and command, seeds >= 1")
-    jobs = args.jobs or (os.cpu_count() or 1 if args.transport == "memory" else 1)
-    base = list(args.overrides) + ([f"run.run_id={json.dumps(args.run_id)}"] if args.run_id
+    if bad:
+        raise ConfigError(f"--links = {args.links!r}: the gated links are sample and command")
+    axes = [sweep.setting_axis(v) for v in args.vary]
+    classic = not axes and args.loss is None and args.delay_ms is None
+    axes += sweep.network_axes(
+        list(sweep.DEFAULT_LOSS) if classic else args.loss,
+        list(sweep.DEFAULT_DELAY_MS) if classic else args.delay_ms, links)
+    seeds = args.seeds or (sweep.DEFAULT_SEEDS if classic or not args.vary else 1)
+    if seeds != 1 or args.seeds:
+        axes.append(sweep.seed_axis(seeds))
+    rows, computed = _batch(args, lambda scheduler: sweep.run(
+        _scenario_path(args), _base(args), axes, args.transport, args.out, _workers(args),
+        scheduler, args.fresh, not args.quiet))
+    failed = [r for r in rows if r["error"]]
+    print(f"{len(rows)} runs ({computed} computed now, {len(rows) - computed} from "
+          f"{args.out / 'runs.csv'}): {args.out / 'sweep.csv'}, {args.out / 'sweep.json'}"
+          + (" and heat maps" if len([a for a in axes if a.name != sweep.SEED]) == 2 else ""))
+    for r in failed[:5]:
+        print(f"  failed: {r['error']}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def _montecarlo(args: argparse.Namespace) -> int:
+    from etc_cosim.shell import montecarlo
+
+    rows, summary, computed = _batch(args, lambda scheduler: montecarlo.run(
+        _scenario_path(args), _base(args), args.draw, args.runs, args.seed, args.transport,
+        args.out, _workers(args), scheduler, args.fresh, not args.quiet))
+    print(montecarlo.format_summary(summary))
+    print(f"{len(rows)} runs ({computed} computed now): {args.out / 'montecarlo.csv'}, "
+          f"{args.out / 'summary.json'}")
+    return 1 if summary["failed"] else 0
+
+
+def _scenario_path(args: argparse.Namespace) -> str | None:
+    return str(args.scenario) if args.scenario else None
+
+
+def _base(args: argparse.Namespace) -> list[str]:
+    """The --set overrides, and the run id when one is given."""
+    return list(args.overrides) + ([f"run.run_id={json.dumps(args.run_id)}"] if args.run_id
                                    else [])
-    rows = sweep.run(str(args.scenario) if args.scenario else None, base, args.loss,
-                     args.delay_ms, args.seeds, links, args.transport, jobs, args.out)
-    print(f"{len(rows)} runs: {args.out / 'sweep.csv'}, {args.out / 'sweep.json'} and heat maps "
-          f"{', '.join(str(args.out / (k + '.png')) for k in sweep.FIGURES)}")
-    return 0
+
+
+def _workers(args: argparse.Namespace) -> int | None:
+    return args.jobs or (None if args.transport == "memory" else 1)
+
+
+def _batch(args: argparse.Namespace, go: Callable[[str | None], Any]) -> Any:
+    """Run a batch command on the chosen cluster (Ctrl-C keeps what is stored)."""
+    scheduler = args.scheduler or os.environ.get(SCHEDULER_ENV) or None
+    try:
+        return go(scheduler)
+    except KeyboardInterrupt:
+        print(f"\netc-cosim {args.command}: interrupted; the runs completed so far are in "
+              f"{args.out / 'runs.csv'}, and the same command computes only the rest",
+              file=sys.stderr)
+        raise
 
 
 def _wire_report(args: argparse.Namespace) -> int:

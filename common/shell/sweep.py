@@ -1,8 +1,10 @@
-"""`etc-cosim sweep`: one scenario over a grid of loss, delay and seeds, run in parallel.
+"""`etc-cosim sweep`: one scenario over a grid of settings, run on the batch executor.
 
-Each cell impairs the chosen gated links with Bernoulli loss and a fixed delay, under its own
-impairment seed, and keeps a few figures of its report. The table goes to CSV and JSON; the
-median over seeds of each figure becomes a heat map (common/plots.py).
+The grid is the product of its axes: any setting (`--vary KEY=V1,V2,...` or `KEY=START:STOP:N`),
+and the classic network grid (`--loss`, `--delay-ms` on the chosen gated links, `--seeds`
+impairment seeds), which is also the default. Each run keeps the figures of
+`etc_cosim.outputs.metrics`; the table goes to CSV and JSON, and with two axes besides the seeds,
+the median over seeds of each figure becomes a heat map.
 """
 
 from __future__ import annotations
@@ -10,12 +12,8 @@ from __future__ import annotations
 import csv
 import itertools
 import json
-import os
-import statistics
-import subprocess
-import sys
-import tempfile
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,115 +21,144 @@ from typing import Any
 import numpy as np
 
 from etc_cosim import config
-from etc_cosim.shell.launch import ETC_COSIM
-from etc_cosim.shell.options import DEFAULTS
+from etc_cosim.config import ConfigError
+from etc_cosim.outputs import metrics
+from etc_cosim.outputs.store import Store
+from etc_cosim.shell import executor
+from etc_cosim.shell.batch import Cell, fingerprint, make_cell
 
-WORST_FROM_S = 10.0
-FIGURES = {
-    "final_abs_e_p": "final |e_p| [rad]",
-    "worst_abs_e_p_after_10s": "worst |e_p| after 10 s [rad]",
-    "messages_saved_pct": "gated messages saved [%]",
-    "commands_lost": "commands lost (samples or commands dropped)",
-}
+DEFAULT_LOSS = (0.0, 0.05, 0.1, 0.2, 0.4)
+DEFAULT_DELAY_MS = (0.0, 1.0, 2.0, 5.0, 10.0, 20.0)
+DEFAULT_SEEDS = 3
+SEED = "seed"
 
 
 @dataclass(frozen=True)
-class Cell:
-    loss: float
-    delay_ms: float
-    seed: int
+class Axis:
+    name: str                                   # the column of the table
+    values: tuple[Any, ...]
+    sets: Callable[[Any], list[str]]            # the overrides of one value
+    label: str = ""                             # for a figure's axis
 
-    def overrides(self, links: tuple[str, ...]) -> list[str]:
-        sets = [f"impair.seed={self.seed}"]
-        for link in links:
-            sets += [f"impair.{link}.loss={self.loss}", f"impair.{link}.delay_ms={self.delay_ms}"]
-        return sets
-
-
-def figures(rep: dict[str, Any], trace: dict[str, np.ndarray]) -> dict[str, float]:
-    late = trace["t"] >= WORST_FROM_S
-    e_p = np.abs(trace["e_p"])
-    links = rep["links"]
-    sent = links["sample"]["sent_messages"] + links["command"]["sent_messages"]
-    base = links["sample"]["baseline_messages"] + links["command"]["baseline_messages"]
-    return {
-        "final_abs_e_p": float(e_p[-1].max()),
-        "worst_abs_e_p_after_10s": float(e_p[late].max()) if late.any() else float("nan"),
-        "messages_saved_pct": 100.0 * (base - sent) / base,
-        "commands_lost": links["sample"]["lost_messages"] + links["command"]["lost_messages"],
-    }
+    def __post_init__(self) -> None:
+        if not self.values:
+            raise ConfigError(f"{self.name}: the axis has no values")
 
 
-def _run_memory(scenario: str | None, base: list[str], cell: Cell,
-                links: tuple[str, ...]) -> dict[str, Any]:
-    from etc_cosim.shell.reference import run_memory
-
-    out = run_memory(config.load(scenario, [*base, *cell.overrides(links)]))
-    return {**cell.__dict__, **figures(out.report, out.trace)}
-
-
-def _run_zenoh(scenario: str | None, base: list[str], cell: Cell,
-               links: tuple[str, ...]) -> dict[str, Any]:
-    with tempfile.TemporaryDirectory() as tmp:
-        js, tr = Path(tmp) / "r.json", Path(tmp) / "r.npz"
-        sets = [a for s in [*base, *cell.overrides(links)] for a in ("--set", s)]
-        cmd = [*ETC_COSIM, "run", *sets, "--quiet", "--json", str(js),
-               "--trace", str(tr), "--run-id", f"sweep-{os.getpid()}-{id(cell)}"]
-        if scenario:
-            cmd += ["--scenario", scenario]
-        subprocess.run(cmd, check=True, timeout=DEFAULTS.sweep_run_s, capture_output=True)
-        with np.load(tr) as data:
-            trace = {k: data[k] for k in data.files}
-        return {**cell.__dict__, **figures(json.loads(js.read_text()), trace)}
+def setting_axis(text: str) -> Axis:
+    """`KEY=V1,V2,...` (TOML values) or `KEY=START:STOP:COUNT` (evenly spaced, both ends)."""
+    key, sep, spec = text.partition("=")
+    key, spec = key.strip(), spec.strip()
+    if not sep or "." not in key or not spec:
+        raise ConfigError(f"--vary {text!r}: expected KEY=V1,V2,... or KEY=START:STOP:COUNT")
+    if spec.count(":") == 2 and "[" not in spec:
+        try:
+            start, stop, count = (float(x) for x in spec.split(":"))
+        except ValueError:
+            raise ConfigError(f"--vary {key} = {spec!r}: a range is START:STOP:COUNT, "
+                              "three numbers") from None
+        if count < 1 or count != int(count):
+            raise ConfigError(f"--vary {key} = {spec!r}: COUNT must be a whole number >= 1")
+        values: tuple[Any, ...] = tuple(float(v) for v in np.linspace(start, stop, int(count)))
+    else:
+        values = tuple(_value(key, v) for v in _split(spec))
+    return Axis(key, values, lambda v: [f"{key}={config.toml_value(v)}"], key)
 
 
-def run(scenario: str | None, base: list[str], losses: list[float], delays: list[float],
-        seeds: int, links: tuple[str, ...], transport: str, jobs: int,
-        out_dir: Path) -> list[dict[str, Any]]:
-    config.load(scenario, [*base, *Cell(max(losses), max(delays), 0).overrides(links)])  # fail now
-    cells = [Cell(lo, d, s) for lo, d, s in itertools.product(losses, delays, range(seeds))]
-    fn = _run_memory if transport == "memory" else _run_zenoh
-    rows: list[dict[str, Any]] = []
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = [pool.submit(fn, scenario, base, c, links) for c in cells]
-        for i, fut in enumerate(as_completed(futures), 1):
-            rows.append(fut.result())
-            _progress(i, len(cells))
-    rows.sort(key=lambda r: (r["loss"], r["delay_ms"], r["seed"]))
-    _write(rows, losses, delays, out_dir)
-    return rows
+def _split(spec: str) -> list[str]:
+    """Comma-separated, commas inside brackets kept: `[0.1,0.4],[0.2,0.4]`."""
+    parts, depth, cur = [], 0, ""
+    for ch in spec:
+        depth += (ch == "[") - (ch == "]")
+        if ch == "," and depth == 0:
+            parts.append(cur)
+            cur = ""
+        else:
+            cur += ch
+    return [*parts, cur]
 
 
-def _progress(done: int, total: int) -> None:
-    width = 30
-    filled = round(width * done / total)
-    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} runs")
-    if done == total:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
+def _value(key: str, text: str) -> Any:
+    try:
+        return tomllib.loads(f"v = {text.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text.strip()    # a bare word is a string, as in --set
 
 
-def medians(rows: list[dict[str, Any]], losses: list[float], delays: list[float],
-            key: str) -> np.ndarray:
-    """grid[i, j] = median over seeds at losses[i], delays[j]."""
-    grid = np.full((len(losses), len(delays)), np.nan)
-    for i, lo in enumerate(losses):
-        for j, d in enumerate(delays):
-            vals = [r[key] for r in rows if r["loss"] == lo and r["delay_ms"] == d]
-            grid[i, j] = statistics.median(vals)
-    return grid
+def network_axes(losses: list[float] | None, delays: list[float] | None,
+                 links: tuple[str, ...]) -> list[Axis]:
+    axes = []
+    if losses is not None:
+        axes.append(Axis("loss", tuple(losses), lambda v: [f"impair.{lk}.loss={v!r}"
+                                                          for lk in links],
+                         "loss probability on each gated link"))
+    if delays is not None:
+        axes.append(Axis("delay_ms", tuple(delays), lambda v: [f"impair.{lk}.delay_ms={v!r}"
+                                                              for lk in links],
+                         "delay on each gated link [ms]"))
+    return axes
 
 
-def _write(rows: list[dict[str, Any]], losses: list[float], delays: list[float],
-           out_dir: Path) -> None:
+def seed_axis(seeds: int) -> Axis:
+    if seeds < 1:
+        raise ConfigError(f"--seeds = {seeds}: must be >= 1")
+    return Axis(SEED, tuple(range(seeds)), lambda s: [f"impair.seed={s}"])
+
+
+def cells(scenario: str | None, base: list[str], axes: list[Axis], transport: str) -> list[Cell]:
+    """Every point of the grid, resolved now: a bad value fails before any run starts."""
+    out = []
+    for point in itertools.product(*(a.values for a in axes)):
+        sets = [s for a, v in zip(axes, point, strict=True) for s in a.sets(v)]
+        params = {a.name: v for a, v in zip(axes, point, strict=True)}
+        out.append(make_cell(params, scenario, [*base, *sets], transport))
+    return out
+
+
+def run(scenario: str | None, base: list[str], axes: list[Axis], transport: str,
+        out_dir: Path, workers: int | None, scheduler: str | None, fresh: bool = False,
+        progress: bool = True) -> tuple[list[dict[str, Any]], int]:
+    """Run the grid (what the store lacks), write the outputs; the rows and how many ran now."""
+    grid = cells(scenario, base, axes, transport)
+    study = {"command": "sweep", "transport": transport,
+             "fingerprint": fingerprint(config.load(scenario, base).to_dict()),
+             "axes": [a.name for a in axes]}
+    rows, computed = executor.compute(grid, Store(out_dir, study), scheduler, workers, fresh,
+                                      progress)
+    write(rows, axes, out_dir)
+    return rows, computed
+
+
+def write(rows: list[dict[str, Any]], axes: list[Axis], out_dir: Path) -> list[Path]:
+    """sweep.csv, sweep.json and, with two axes besides the seeds, a heat map per figure."""
     out_dir.mkdir(parents=True, exist_ok=True)
+    table = [{k: v for k, v in r.items() if k != "key"} for r in rows]
     with open(out_dir / "sweep.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w = csv.DictWriter(fh, fieldnames=list(table[0]))
         w.writeheader()
-        w.writerows(rows)
-    (out_dir / "sweep.json").write_text(json.dumps(rows, indent=1) + "\n")
-    from etc_cosim.outputs import plots
+        w.writerows(table)
+    (out_dir / "sweep.json").write_text(json.dumps(table, indent=1) + "\n")
+    written = [out_dir / "sweep.csv", out_dir / "sweep.json"]
+    shown = [a for a in axes if a.name != SEED]
+    if len(shown) == 2:
+        from etc_cosim.outputs import plots
 
-    for key, title in FIGURES.items():
-        plots.heat_map(medians(rows, losses, delays, key), losses, delays, title,
-                       out_dir / f"{key}.png")
+        rows_ax, cols_ax = shown
+        for key, title in metrics.FIGURES.items():
+            path = out_dir / f"{key}.png"
+            plots.heat_map(medians(rows, rows_ax, cols_ax, key), list(rows_ax.values),
+                           list(cols_ax.values), title, path, rows_ax.label or rows_ax.name,
+                           cols_ax.label or cols_ax.name)
+            written.append(path)
+    return written
+
+
+def medians(rows: list[dict[str, Any]], a: Axis, b: Axis, key: str) -> np.ndarray:
+    """grid[i, j] = median over the other axes (the seeds) at a.values[i], b.values[j]."""
+    grid = np.full((len(a.values), len(b.values)), np.nan)
+    for i, va in enumerate(a.values):
+        for j, vb in enumerate(b.values):
+            vals = [float(r[key]) for r in rows if r[a.name] == va and r[b.name] == vb]
+            if vals:
+                grid[i, j] = np.median(vals)   # NaN (e.g. never converged) is not hidden
+    return grid

@@ -6,8 +6,8 @@ import csv
 import json
 
 from etc_cosim import config
+from etc_cosim.outputs.metrics import FIGURES, study
 from etc_cosim.shell.reference import run_memory
-from etc_cosim.shell.sweep import FIGURES, figures
 from tests.helpers import cli
 
 
@@ -21,11 +21,13 @@ def test_sweep_writes_csv_json_and_heat_maps_and_the_clean_cell_is_the_clean_run
         png = (tmp_path / f"{key}.png").read_bytes()
         assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
     clean = run_memory(config.load(None, ["run.duration_s=2"]))
-    expected = figures(clean.report, clean.trace)
+    expected = study(clean.report, clean.trace)
     for r in rows:
         if float(r["loss"]) == 0 and float(r["delay_ms"]) == 0:
             for key, value in expected.items():
-                assert float(r[key]) == value or (value != value and r[key] == "nan"), key
+                got = json.loads(r[key].replace("nan", "NaN")) if key != "converged" else \
+                    r[key] == "True"
+                assert got == value or (value != value and got != got), key
     lossy = [r for r in rows if float(r["loss"]) == 0.3]
     assert all(int(r["commands_lost"]) > 0 for r in lossy)
 

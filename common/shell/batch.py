@@ -1,0 +1,101 @@
+"""One run of a batch study, as a task any Dask worker can take: the full settings in, one row out.
+
+A cell carries the fully resolved scenario (not a file path, so a worker on another machine needs
+only etc_cosim installed), the transport, and the parameters it shows in the table. Its key is a
+hash of exactly what determines its result, so a stored row can stand in for a run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import subprocess
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from etc_cosim import config
+from etc_cosim.outputs import metrics
+from etc_cosim.shell.launch import ETC_COSIM
+from etc_cosim.shell.options import DEFAULTS
+
+
+class ExecutorError(RuntimeError):
+    """The batch cluster cannot be reached or started."""
+
+
+METRICS_VERSION = 1   # bump when the figures of a row change meaning: old rows are then recomputed
+
+
+def fingerprint(data: Any) -> str:
+    """A short hash of a JSON-able value, independent of key order."""
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"), default=list)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class Cell:
+    params: dict[str, Any]                 # what this cell varies, as the table shows it
+    settings: dict[str, Any] = field(repr=False)   # Scenario.to_dict() of the run
+    transport: str = "memory"
+
+    @property
+    def key(self) -> str:
+        run = {k: v for k, v in self.settings["run"].items() if k != "run_id"}   # a mere name
+        return fingerprint({"settings": {**self.settings, "run": run},
+                            "transport": self.transport, "metrics": METRICS_VERSION})
+
+
+def make_cell(params: dict[str, Any], scenario: str | None, overrides: list[str],
+              transport: str) -> Cell:
+    """Resolve a cell's scenario now, in the client, so that bad settings fail before any run."""
+    return Cell(params, config.load(scenario, overrides).to_dict(), transport)
+
+
+def run_cell(cell: Cell) -> dict[str, Any]:
+    """Run one cell (on whichever worker) and return its row: key, params, figures, timing."""
+    t0 = time.perf_counter()
+    error = ""
+    try:
+        figures = (_memory if cell.transport == "memory" else _zenoh)(cell)
+    except Exception as exc:   # a run that fails is a result of its own, stored like the others
+        figures = {k: float("nan") for k in (*metrics.FIGURES, "converged")}
+        figures["converged"] = False
+        error = " ".join(f"{type(exc).__name__}: {exc}".split())
+    return {"key": cell.key, **cell.params, **figures, "error": error,
+            "wall_s": time.perf_counter() - t0, "worker": _worker_name()}
+
+
+def _worker_name() -> str:
+    """The Dask worker running this, for the record (empty outside a worker)."""
+    try:
+        from distributed import get_worker
+
+        return str(get_worker().name)
+    except (ImportError, ValueError):
+        return ""
+
+
+def _memory(cell: Cell) -> dict[str, Any]:
+    from etc_cosim.shell.reference import run_memory
+
+    out = run_memory(config.from_dict(cell.settings))
+    return metrics.study(out.report, out.trace)
+
+
+def _zenoh(cell: Cell) -> dict[str, Any]:
+    with tempfile.TemporaryDirectory() as tmp:
+        scenario, js, tr = Path(tmp) / "s.toml", Path(tmp) / "r.json", Path(tmp) / "r.npz"
+        scenario.write_text(config.dumps(config.from_dict(cell.settings)))
+        cmd = [*ETC_COSIM, "run", "--scenario", str(scenario), "--quiet", "--json", str(js),
+               "--trace", str(tr), "--run-id", f"batch-{cell.key}"]
+        res = subprocess.run(cmd, timeout=DEFAULTS.sweep_run_s, capture_output=True, text=True)
+        if res.returncode != 0:
+            raise RuntimeError(f"etc-cosim run exited {res.returncode}: {res.stderr.strip()}")
+        with np.load(tr) as data:
+            trace = {k: data[k] for k in data.files}
+        return metrics.study(json.loads(js.read_text()), trace)
