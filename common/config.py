@@ -220,6 +220,13 @@ class ImpairConfig:
 
 
 @dataclass(frozen=True)
+class SweepConfig:
+    """`etc-cosim sweep`: the axes of the grid, each "KEY=V1,V2,..." or "KEY=START:STOP:COUNT"."""
+
+    vary: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
 class MonteCarloConfig:
     """`etc-cosim montecarlo`: how many runs, the master seed, and what each run draws."""
 
@@ -242,6 +249,7 @@ class Scenario:
     control: ControlConfig = field(default_factory=ControlConfig)
     trigger: TriggerConfig = field(default_factory=TriggerConfig)
     impair: ImpairConfig = field(default_factory=ImpairConfig)
+    sweep: SweepConfig = field(default_factory=SweepConfig)
     montecarlo: MonteCarloConfig = field(default_factory=MonteCarloConfig)
 
     def __post_init__(self) -> None:

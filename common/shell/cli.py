@@ -151,7 +151,7 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--vary", action="append", default=[], metavar="KEY=V1,V2,...",
                     help="an axis of the grid: any setting, with values or START:STOP:COUNT, "
                          "e.g. trigger.rho_p=[0.1,0.4],[0.01,0.01] or initial.q[0]=-0.5:0.5:21 "
-                         "(repeatable)")
+                         "(repeatable; adds to the scenario's sweep.vary)")
     sw.add_argument("--loss", type=_floats, metavar="P1,P2,...",
                     help="loss probabilities on the gated links (default, without --vary: "
                          "0,0.05,0.1,0.2,0.4)")
@@ -340,12 +340,13 @@ def _sweep(args: argparse.Namespace) -> int:
     bad = [x for x in links if x not in ("sample", "command")]
     if bad:
         raise ConfigError(f"--links = {args.links!r}: the gated links are sample and command")
-    axes = [sweep.setting_axis(v) for v in args.vary]
+    given = config.load(args.scenario, _base(args)).sweep.vary
+    axes = list({a.name: a for a in map(sweep.setting_axis, (*given, *args.vary))}.values())
     classic = not axes and args.loss is None and args.delay_ms is None
     axes += sweep.network_axes(
         list(sweep.DEFAULT_LOSS) if classic else args.loss,
         list(sweep.DEFAULT_DELAY_MS) if classic else args.delay_ms, links)
-    seeds = args.seeds or (sweep.DEFAULT_SEEDS if classic or not args.vary else 1)
+    seeds = args.seeds or (sweep.DEFAULT_SEEDS if classic or not axes else 1)
     if seeds != 1 or args.seeds:
         axes.append(sweep.seed_axis(seeds))
     rows, computed = _batch(args, lambda scheduler: sweep.run(

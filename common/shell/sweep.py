@@ -59,7 +59,8 @@ def setting_axis(text: str) -> Axis:
                               "three numbers") from None
         if count < 1 or count != int(count):
             raise ConfigError(f"--vary {key} = {spec!r}: COUNT must be a whole number >= 1")
-        values: tuple[Any, ...] = tuple(float(v) for v in np.linspace(start, stop, int(count)))
+        values: tuple[Any, ...] = tuple(float(f"{v:.12g}")   # -0.45, not -0.44999999999999996
+                                        for v in np.linspace(start, stop, int(count)))
     else:
         values = tuple(_value(key, v) for v in _split(spec))
     return Axis(key, values, lambda v: [f"{key}={config.toml_value(v)}"], key)

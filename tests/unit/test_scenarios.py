@@ -19,6 +19,8 @@ CLAIMS: dict[str, dict[str, Any]] = {
     "paper-rho-0.01.toml": {"trigger.rho_p": (0.01, 0.01), "trigger.rho_nu": (0.01, 0.01)},
     "paper-q0-neg-pos.toml": {"initial.q": (-0.1, 0.1)},
     "paper-q0-pos-neg.toml": {"initial.q": (0.1, -0.1)},
+    "study-initial-states.toml": {"sweep.vary": ("initial.q[0]=-0.5:0.5:21",
+                                                 "initial.q[1]=-0.5:0.5:21")},
 }
 
 
