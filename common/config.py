@@ -36,12 +36,14 @@ class RunConfig:
     period_s: float = 0.001        # h: sampling period of both triggers and the servo
     substeps: int = 1              # RK4 steps of the plant per sample period
     run_id: str = "default"
+    max_trace_mb: float = 2048.0   # a run whose trace would need more memory is refused
 
     def __post_init__(self) -> None:
         _check(0 < self.period_s <= 0.1, "run.period_s", self.period_s, "must be in (0, 0.1]")
         _check(self.duration_s >= self.period_s, "run.duration_s", self.duration_s,
                f"must be at least one period ({self.period_s:g} s)")
         _check(self.substeps >= 1, "run.substeps", self.substeps, "must be >= 1")
+        _check(self.max_trace_mb > 0, "run.max_trace_mb", self.max_trace_mb, "must be > 0")
         ok = bool(self.run_id) and all(c.isalnum() or c in "-_" for c in self.run_id)
         _check(ok, "run.run_id", self.run_id, "must be non-empty letters, digits, '-' or '_'")
 

@@ -286,6 +286,10 @@ def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "plot":
         return _plot(args)
     sc = _load(args)
+    if args.command in ("run", PLANT):
+        from etc_cosim.shell.wiring import check_trace_budget
+
+        check_trace_budget(sc)      # before any process starts
     if args.command == "run":
         return _run(args, sc)
     return _role(args, sc)

@@ -7,13 +7,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from etc_cosim.config import Scenario
+from etc_cosim.config import ConfigError, Scenario
 from etc_cosim.controller.node import ControllerNode
 from etc_cosim.core.arm import ArmModel, LinkParams, make_arm
 from etc_cosim.core.laws import LawGains
 from etc_cosim.core.trajectory import SumOfSines
 from etc_cosim.observer.fxo import FixedTimeObserver, ObserverGains
 from etc_cosim.observer.node import ObserverNode
+from etc_cosim.plant import trace
 from etc_cosim.plant.actuator import Actuator
 from etc_cosim.plant.disturbance import Disturbance
 from etc_cosim.plant.dynamics import TrueArm
@@ -63,7 +64,17 @@ def command_delay(sc: Scenario) -> Callable[[int, int], int] | None:
     return lambda joint, seq: sum(m.delay_ticks(joint, seq) for m in models)
 
 
+def check_trace_budget(sc: Scenario) -> None:
+    """Refuse, before anything runs, a run whose trace would not fit its memory budget."""
+    need_mb = sc.run.samples * trace.bytes_per_sample(sc.arm.n_joints) / 2**20
+    if need_mb > sc.run.max_trace_mb:
+        raise ConfigError(f"run.duration_s = {sc.run.duration_s!r}: its trace of "
+                          f"{sc.run.samples:,} samples would need {need_mb:,.0f} MB, more than "
+                          f"run.max_trace_mb = {sc.run.max_trace_mb:g}")
+
+
 def plant(sc: Scenario, lockstep: bool = True, truth: bool = False) -> PlantNode:
+    check_trace_budget(sc)
     d = sc.disturbance
     model = arm_model(sc)
     traj = trajectory(sc)

@@ -43,3 +43,11 @@ def test_a_bad_option_is_refused_naming_it(capsys, argv, named):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert named in err and "Traceback" not in err
+
+
+def test_a_run_whose_trace_cannot_fit_is_refused_before_it_starts(capsys):
+    assert main(["run", "--set", "run.duration_s=1e12"]) == 2
+    err = capsys.readouterr().err
+    assert "run.duration_s" in err and "run.max_trace_mb = 2048" in err
+    assert main(["run", "--transport", "memory", "--set", "run.duration_s=1",
+                 "--set", "run.max_trace_mb=0.01", "--quiet"]) == 2
