@@ -22,6 +22,8 @@ MEASUREMENT, ESTIMATE, SAMPLE, COMMAND = "measurement", "estimate", "sample", "c
 NOCOMMAND = "nocommand"                    # the lockstep's sync channel, per joint
 TRUTH = "truth"                            # ground truth for the monitor, never control traffic
 LINKS = (MEASUREMENT, ESTIMATE, SAMPLE, COMMAND)
+ENDS = {MEASUREMENT: (PLANT, OBSERVER), ESTIMATE: (OBSERVER, PLANT),      # (sender, receiver)
+        SAMPLE: (PLANT, CONTROLLER), COMMAND: (CONTROLLER, PLANT)}
 GATED = (SAMPLE, COMMAND)
 PER_JOINT = (SAMPLE, COMMAND, NOCOMMAND)
 

@@ -80,6 +80,7 @@ class PlantNode:
         self.h, self.substeps, self.samples = period_s, substeps, samples
         self.trace = Trace(self.h)
         self.k = 0
+        self.measured = 0               # samples measured (the last may not be complete)
         self.q, self.qd = q0, qd0
         self.tau_prev = (0.0,) * n                # no torque before t = 0
         self._seq = [0] * n
@@ -116,6 +117,7 @@ class PlantNode:
     def _sample(self) -> list[Out]:
         """Measure at sample k and run both triggers."""
         k, t = self.k, self.k * self.h
+        self.measured = k + 1
         if self.resend_after:
             for j, since in enumerate(self._unanswered_since):
                 if since is not None and k - since >= self.resend_after:
@@ -198,7 +200,8 @@ class PlantNode:
             self.observer_up = True
 
     def counters(self) -> dict[str, int]:
-        return {"resends": self.resends, "outage_samples": self.outage_samples,
+        return {"samples_measured": self.measured,
+                "resends": self.resends, "outage_samples": self.outage_samples,
                 "estimates_missing": self.estimates_missing,
                 "late_estimates": self.late_estimates, "late_commands": self.late_commands,
                 "reordered_commands": self.reordered_commands,

@@ -1,7 +1,9 @@
 """The end-of-run report: figures from the plant's trace and every node's ledger.
 
-The periodic baseline is one message per joint per sample on each gated link (one per sample on
-the plant-side bus), each the size of the mean payload actually sent on that link.
+The periodic baseline is one message per joint per sample measured on each gated link (one per
+sample on the plant-side bus), each the size of the mean payload actually sent on that link. A
+figure the report could not measure (a node's counters were not gathered) is None in the JSON
+and "-" in the table, with the reason; a saving is never negative.
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from etc_cosim.config import Scenario
-from etc_cosim.protocol import GATED, LINKS
+from etc_cosim.protocol import ENDS, GATED, LINKS
 
 SETTLE_TOL_RAD = 1e-3
 CHECK_TIMES_S = (1.0, 5.0, 10.0)
@@ -43,7 +45,8 @@ def build(sc: Scenario, trace: dict[str, np.ndarray], ledgers: dict[str, dict[st
                      "period_s": h, "etc": sc.trigger.etc, "transport": transport},
         "samples": [samples] * n,
         "triggers": triggers,
-        "links": _links(ledgers, n, samples),
+        "links": _links(ledgers, n, (extra or {}).get("plant", {}).get("samples_measured",
+                                                                     samples)),
         "rejections": _rejections(ledgers),
         "tracking": {
             "abs_e_p_at": at,
@@ -63,47 +66,67 @@ def _pct(part: float, whole: float) -> float:
     return 100.0 * part / whole if whole else 0.0
 
 
+def _saved(base: int | None, sent: int | None) -> float | None:
+    """Percent of the baseline not sent; never below 0 (what goes beyond is counted apart)."""
+    if base is None or sent is None or not base:
+        return None
+    return _pct(max(0, base - sent), base)
+
+
 def _links(ledgers: dict[str, dict[str, Any]], n: int, samples: int) -> dict[str, Any]:
-    def rows(kind: str, link: str) -> list[list]:
-        return [r for led in ledgers.values() for r in led[kind] if r[0] == link]
+    """Per link (and joint, on the gated links): what its sender sent and its receiver received,
+    lost, saw duplicated and refused, against the periodic baseline of `samples` samples. A
+    figure whose node's counters could not be gathered is None, with the reason."""
+    def rows(kind: str, link: str, node: str) -> list[list]:
+        return [r for r in ledgers[node][kind] if r[0] == link]
+
+    def total(values: list[int | None]) -> int | None:
+        return None if any(v is None for v in values) else sum(v for v in values if v is not None)
 
     out = {}
     for link in LINKS:
-        sent, recv = rows("sent", link), rows("received", link)
-        joints = range(n) if link in GATED else [None]
+        sender, receiver = ENDS[link]
+        known_s, known_r = sender in ledgers, receiver in ledgers
+        sent = rows("sent", link, sender) if known_s else []
+        recv = rows("received", link, receiver) if known_r else []
         per = []
-        for j in joints:
-            m = sum(r[2] for r in sent if r[1] == j)
-            b = sum(r[3] for r in sent if r[1] == j)
-            per.append({"joint": j, "sent_messages": m, "sent_bytes": b,
-                        "received_messages": sum(r[2] for r in recv if r[1] == j),
-                        "baseline_messages": samples,
-                        "baseline_bytes": round(samples * b / m) if m else 0})
-        m, b = sum(p["sent_messages"] for p in per), sum(p["sent_bytes"] for p in per)
-        base_m = sum(p["baseline_messages"] for p in per)
-        base_b = sum(p["baseline_bytes"] for p in per)
+        for j in (range(n) if link in GATED else [None]):
+            m = sum(r[2] for r in sent if r[1] == j) if known_s else None
+            b = sum(r[3] for r in sent if r[1] == j) if known_s else None
+            per.append({
+                "joint": j, "sent_messages": m, "sent_bytes": b,
+                "received_messages": sum(r[2] for r in recv if r[1] == j) if known_r else None,
+                "baseline_messages": samples,
+                "baseline_bytes": round(samples * b / m) if m and b is not None else None,
+                "beyond_baseline_messages": max(0, m - samples) if m is not None else None,
+                "lost_messages": (sum(r[2] for r in rows("lost", link, receiver) if r[1] == j)
+                                  if known_r else None),
+                "duplicated_messages": (sum(r[2] for r in rows("duplicated", link, receiver)
+                                            if r[1] == j) if known_r else None),
+            })
         rejected: dict[str, int] = {}
         for led in ledgers.values():
             for lk, reason, c in led["rejected"]:
                 if lk == link:
                     rejected[reason] = rejected.get(reason, 0) + c
-        lost = [sum(r[2] for led in ledgers.values() for r in led["lost"]
-                    if r[0] == link and r[1] == p["joint"]) for p in per]
-        dups = [sum(r[2] for led in ledgers.values() for r in led["duplicated"]
-                    if r[0] == link and r[1] == p["joint"]) for p in per]
-        for p, lo, du in zip(per, lost, dups, strict=True):
-            p["lost_messages"], p["duplicated_messages"] = lo, du
+        m, b = total([p["sent_messages"] for p in per]), total([p["sent_bytes"] for p in per])
+        base_m = samples * len(per)
+        base_b = total([p["baseline_bytes"] for p in per])
+        unknown = [f"the {node}'s counters could not be gathered"
+                   for node, known in ((sender, known_s), (receiver, known_r)) if not known]
         out[link] = {
             "sent_messages": m, "sent_bytes": b,
-            "received_messages": sum(p["received_messages"] for p in per),
-            "received_bytes": sum(r[3] for r in recv),
+            "received_messages": total([p["received_messages"] for p in per]),
+            "received_bytes": sum(r[3] for r in recv) if known_r else None,
             "baseline_messages": base_m, "baseline_bytes": base_b,
-            "saved_messages_pct": _pct(base_m - m, base_m),
-            "saved_bytes_pct": _pct(base_b - b, base_b),
-            "lost_messages": sum(lost),
-            "duplicated_messages": sum(dups),
-            "rejected": rejected,
+            "saved_messages_pct": _saved(base_m, m),
+            "saved_bytes_pct": _saved(base_b, b),
+            "beyond_baseline_messages": total([p["beyond_baseline_messages"] for p in per]),
+            "lost_messages": total([p["lost_messages"] for p in per]),
+            "duplicated_messages": total([p["duplicated_messages"] for p in per]),
+            "rejected": rejected if known_r else None,
             "per_joint": per if link in GATED else [],
+            "unknown": "; ".join(unknown) or None,
         }
     return out
 
@@ -116,6 +139,12 @@ def _rejections(ledgers: dict[str, dict[str, Any]]) -> dict[str, dict[str, int]]
             key = f"{link}/{reason}"
             out.setdefault(node, {})[key] = out.get(node, {}).get(key, 0) + c
     return out
+
+
+def _num(v: float | None, fmt: str, width: int) -> str:
+    """A cell of the table: "-" for what was not measured; fmt ending in % appends one."""
+    text = "-" if v is None else format(v, fmt.rstrip("%")) + "%" * fmt.endswith("%")
+    return f"{text:>{width}}"
 
 
 def format_table(r: dict[str, Any]) -> str:
@@ -150,11 +179,21 @@ def format_table(r: dict[str, Any]) -> str:
                   f"{'sent bytes':>12}{'baseline':>11}{'saved':>9}{'lost':>7}{'dup':>6}"
                   f"{'rejected':>9}"]
     for name, lk in r["links"].items():
-        lines.append(f"{name:13}{lk['sent_messages']:>10d}{lk['baseline_messages']:>10d}"
-                     f"{lk['saved_messages_pct']:>8.2f}%{lk['sent_bytes']:>12d}"
-                     f"{lk['baseline_bytes']:>11d}{lk['saved_bytes_pct']:>8.2f}%"
-                     f"{lk['lost_messages']:>7d}{lk['duplicated_messages']:>6d}"
-                     f"{sum(lk['rejected'].values()):>9d}")
+        rej = lk["rejected"]
+        lines.append(f"{name:13}{_num(lk['sent_messages'], 'd', 10)}"
+                     f"{lk['baseline_messages']:>10d}{_num(lk['saved_messages_pct'], '.2f%', 9)}"
+                     f"{_num(lk['sent_bytes'], 'd', 12)}{_num(lk['baseline_bytes'], 'd', 11)}"
+                     f"{_num(lk['saved_bytes_pct'], '.2f%', 9)}"
+                     f"{_num(lk['lost_messages'], 'd', 7)}{_num(lk['duplicated_messages'], 'd', 6)}"
+                     f"{_num(None if rej is None else sum(rej.values()), 'd', 9)}")
+    unknown = sorted({lk["unknown"] for lk in r["links"].values() if lk["unknown"]})
+    if unknown:
+        lines.append("-: not measured (" + "; ".join(unknown) + ")")
+    beyond = {name: lk["beyond_baseline_messages"] for name, lk in r["links"].items()
+              if lk["beyond_baseline_messages"]}
+    if beyond:
+        lines.append("sent beyond the periodic baseline: "
+                     + ", ".join(f"{name} {m}" for name, m in beyond.items()))
     pc = r.get("plant")
     if pc and (pc["late_commands"] or pc["reordered_commands"] or pc["commands_in_flight_at_end"]):
         lines.append(f"commands: {pc['late_commands']} applied after their own sample, "

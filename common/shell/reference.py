@@ -26,6 +26,7 @@ class StalledError(RuntimeError):
 class Outcome:
     report: dict[str, Any]
     trace: dict[str, np.ndarray]
+    ledgers: dict[str, dict[str, Any]]      # every node's counters, by node
 
 
 def run_memory(sc: Scenario, progress: bool = False) -> Outcome:
@@ -47,4 +48,4 @@ def run_memory(sc: Scenario, progress: bool = False) -> Outcome:
     trace = plant.trace.arrays()
     ledgers = {ep.node.name: ep.ledger.to_dict() for ep in endpoints}
     extra = {"plant": plant.counters()}
-    return Outcome(report.build(sc, trace, ledgers, wall, "memory", extra), trace)
+    return Outcome(report.build(sc, trace, ledgers, wall, "memory", extra), trace, ledgers)
