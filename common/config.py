@@ -221,6 +221,24 @@ class ImpairConfig:
         return self.sample.active or self.command.active
 
 
+WIRE_MAX = 1e9   # the largest magnitude a message carries (etc_cosim.wire.schema.MAX_ABS)
+
+
+@dataclass(frozen=True)
+class SafetyConfig:
+    """The plant's own bounds: beyond one, the arm has diverged and the run ends (exit code 5)."""
+
+    max_abs_q: float = 100.0       # rad (continuous joints may turn; 16 turns is not tracking)
+    max_abs_qd: float = 1000.0     # rad/s
+    max_abs_tau: float = 1e5       # N m (the from_zero first torque of the paper's arm: 385)
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            _check(0 < v <= WIRE_MAX, f"safety.{f.name}", v,
+                   f"must be in (0, {WIRE_MAX:g}]: the wire carries nothing larger")
+
+
 @dataclass(frozen=True)
 class SweepConfig:
     """`etc-cosim sweep`: the axes of the grid, each "KEY=V1,V2,..." or "KEY=START:STOP:COUNT"."""
@@ -251,6 +269,7 @@ class Scenario:
     control: ControlConfig = field(default_factory=ControlConfig)
     trigger: TriggerConfig = field(default_factory=TriggerConfig)
     impair: ImpairConfig = field(default_factory=ImpairConfig)
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
     sweep: SweepConfig = field(default_factory=SweepConfig)
     montecarlo: MonteCarloConfig = field(default_factory=MonteCarloConfig)
 

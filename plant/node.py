@@ -10,7 +10,9 @@ they arrive.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
+from dataclasses import dataclass
 
 from etc_cosim.core.arm import Vec
 from etc_cosim.plant.actuator import Actuator
@@ -39,6 +41,26 @@ from etc_cosim.protocol import (
 )
 
 SAFE_POLICIES = ("hold", "gravity")
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Bounds the plant keeps its own state within; beyond one, the arm diverged and the run ends.
+    `wire` is the largest magnitude a message can carry: nothing beyond it is ever sent."""
+
+    q: float = math.inf        # rad
+    qd: float = math.inf       # rad/s
+    tau: float = math.inf      # N m
+    wire: float = math.inf
+
+
+def _beyond(t: float, name: str, unit: str, values: Vec, bound: float) -> str | None:
+    """Why `values` break `bound` (NaN breaks every bound), or None."""
+    for j, v in enumerate(values):
+        if not -bound <= v <= bound:
+            return (f"the arm diverged at t = {t:.3f} s: |{name}{j + 1}| = {abs(v):.4g} {unit} "
+                    f"> {bound:g}")
+    return None
 
 
 class PlantNode:
@@ -72,13 +94,16 @@ class PlantNode:
     def __init__(self, arm: TrueArm, sensor: Sensor, actuator: Actuator, *, period_s: float,
                  substeps: int, samples: int, q0: Vec, qd0: Vec, lockstep: bool = True,
                  truth: bool = False, resend_after: int = 0, on_controller_loss: str = "hold",
-                 command_delay: Callable[[int, int], int] | None = None):
+                 command_delay: Callable[[int, int], int] | None = None,
+                 limits: Limits = Limits()):
         if on_controller_loss not in SAFE_POLICIES:
             raise ValueError(f"control.on_controller_loss: unknown policy {on_controller_loss!r}")
         n = len(q0)
         self.arm, self.sensor, self.actuator = arm, sensor, actuator
         self.h, self.substeps, self.samples = period_s, substeps, samples
         self.trace = Trace(self.h)
+        self.limits = limits
+        self.stopped: str | None = None   # why the run ended before its last sample
         self.k = 0
         self.measured = 0               # samples measured (the last may not be complete)
         self.q, self.qd = q0, qd0
@@ -109,7 +134,7 @@ class PlantNode:
 
     @property
     def done(self) -> bool:
-        return self.k >= self.samples
+        return self.k >= self.samples or self.stopped is not None
 
     def start(self) -> list[Out]:
         return self._sample()
@@ -117,13 +142,20 @@ class PlantNode:
     def _sample(self) -> list[Out]:
         """Measure at sample k and run both triggers."""
         k, t = self.k, self.k * self.h
-        self.measured = k + 1
         if self.resend_after:
             for j, since in enumerate(self._unanswered_since):
                 if since is not None and k - since >= self.resend_after:
                     self.sensor.force_next(j)
                     self.resends += 1
         self._qdd, self._w = self.arm.accel(t, self.q, self.qd, self.tau_prev)
+        lim = self.limits
+        self.stopped = (_beyond(t, "q", "rad", self.q, lim.q)
+                        or _beyond(t, "q'", "rad/s", self.qd, lim.qd)
+                        or _beyond(t, "q''", "rad/s^2", self._qdd, lim.wire)
+                        or _beyond(t, "w", "N m", self._w, lim.wire))
+        if self.stopped:
+            return []
+        self.measured = k + 1
         self._fired, self._x_d, self._e_p, self._e_nu = self.sensor.check(t, self.q, self.qd)
         outs: list[Out] = [(MEASUREMENT, None,
                             Measurement(k, t, self.q, self.qd, self._qdd, self.tau_prev))]
@@ -240,6 +272,9 @@ class PlantNode:
             self.late_commands += c.k < self.k
             self.actuator.apply(j, c.phi_p, c.u_nu)
         tau = self.actuator.torque(t, self.q, self.qd, self._w_hat)
+        self.stopped = _beyond(t, "tau", "N m", tau, self.limits.tau)
+        if self.stopped:
+            return []
         self.trace.record(self.q, self.qd, self._qdd, tau, self._x_d, self._e_p, self._e_nu,
                           self._w, self._w_hat, tuple(p for p, _ in self._fired),
                           tuple(v for _, v in self._fired))

@@ -24,6 +24,8 @@ def build(sc: Scenario, trace: dict[str, np.ndarray], ledgers: dict[str, dict[st
           wall_time_s: float, transport: str, extra: dict[str, Any] | None = None
           ) -> dict[str, Any]:
     n, samples = sc.arm.n_joints, len(trace["t"])
+    if not samples:   # stopped before its first sample was complete: nothing was measured
+        trace = {k: v if k == "t" else v.reshape(0, n) for k, v in trace.items()}
     t, e_p = trace["t"], np.abs(trace["e_p"])
     h = sc.run.period_s
     triggers = {}
@@ -31,7 +33,8 @@ def build(sc: Scenario, trace: dict[str, np.ndarray], ledgers: dict[str, dict[st
                         ("any", trace["etm_p"] | trace["etm_nu"])):
         events = fired.sum(axis=0).tolist()
         triggers[name] = {"events": events,
-                          "saved_pct": [_pct(samples - e, samples) for e in events]}
+                          "saved_pct": [_pct(samples - e, samples) if samples else None
+                                        for e in events]}
     at = {f"{ts:g}": e_p[round(ts / h)].tolist() for ts in CHECK_TIMES_S if round(ts / h) < samples}
     settle = []
     for j in range(n):
@@ -50,14 +53,15 @@ def build(sc: Scenario, trace: dict[str, np.ndarray], ledgers: dict[str, dict[st
         "rejections": _rejections(ledgers),
         "tracking": {
             "abs_e_p_at": at,
-            "abs_e_p_final": e_p[-1].tolist(),
-            "final_time_s": float(t[-1]),
+            "abs_e_p_final": e_p[-1].tolist() if samples else [None] * n,
+            "final_time_s": float(t[-1]) if samples else None,
             "settle_tol_rad": SETTLE_TOL_RAD,
             "settle_time_s": settle,
         },
         "observer": {"max_abs_error_after_5s": (w_err[late].max(axis=0).tolist()
                                                 if late.any() else [None] * n)},
-        "torque": {"max_abs": np.abs(trace["tau"]).max(axis=0).tolist()},
+        "torque": {"max_abs": (np.abs(trace["tau"]).max(axis=0).tolist() if samples
+                               else [None] * n)},
         "wall_time_s": wall_time_s,
     }
 
@@ -170,7 +174,8 @@ def format_table(r: dict[str, Any]) -> str:
     tk = r["tracking"]
     for ts, values in tk["abs_e_p_at"].items():
         row(f"|e_p| at {ts} s [rad]", values, ".3e")
-    row(f"|e_p| at end ({tk['final_time_s']:g} s) [rad]", tk["abs_e_p_final"], ".3e")
+    end = "-" if tk["final_time_s"] is None else f"{tk['final_time_s']:g} s"
+    row(f"|e_p| at end ({end}) [rad]", tk["abs_e_p_final"], ".3e")
     row(f"last |e_p| > {tk['settle_tol_rad']:g} rad [s]", tk["settle_time_s"], ".3f")
     row("max |tau| [N m]", r["torque"]["max_abs"], ".3f")
     row(f"max |w - w_hat| after {OBSERVER_FROM_S:g} s [N m]",
@@ -217,6 +222,8 @@ def format_table(r: dict[str, Any]) -> str:
         lines += [f"  the {f['node']} {f['event']} at sample {f['sample']}" for f in faults]
         lines.append(f"  {pc['outage_samples']} samples without a controller, "
                      f"{pc['estimates_missing']} without an estimate" if pc else "")
+    if r.get("stopped"):
+        lines.append(f"stopped early: {r['stopped']}")
     if r.get("missing_counters"):
         lines.append(f"counters missing from: {', '.join(r['missing_counters'])}")
     return "\n".join(lines)

@@ -33,6 +33,7 @@ periodic transmission. A single-process reference run gives the same trace, bit 
 
 MONITOR_ENV = "ETC_COSIM_MONITOR"   # compose's switch for the monitor profile
 SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
+DIVERGED = 5        # exit code: the plant left its safety bounds (1-4: see docs/choices.md)
 
 EPILOG = """\
 examples:
@@ -458,6 +459,9 @@ def _run(args: argparse.Namespace, sc: Scenario) -> int:
             print(f"etc-cosim run: {exc}", file=sys.stderr)
             return 1
         write_outputs(out.report, out.trace, args)
+        if out.report.get("stopped"):
+            print(f"etc-cosim run: {out.report['stopped']}", file=sys.stderr)
+            return DIVERGED
         return 0
     from etc_cosim.shell.launch import launch
 
@@ -525,7 +529,7 @@ def _role(args: argparse.Namespace, sc: Scenario) -> int:
         write_outputs(result.report, result.trace, args)
     if result.error:
         print(f"etc-cosim plant: {result.error}", file=sys.stderr)
-        return 1
+        return DIVERGED if result.diverged else 1
     return 0
 
 

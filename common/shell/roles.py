@@ -126,6 +126,7 @@ class PlantResult:
     report: dict[str, Any] | None
     trace: dict[str, Any]
     error: str | None
+    diverged: bool = False
 
 
 def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = False,
@@ -140,6 +141,7 @@ def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = F
     ep = Endpoint(plant, codec, keys, wiring.impairments(sc, plant.subscriptions),
                   time.perf_counter if opts.clock == "realtime" else None)
     error: str | None = None
+    diverged = False
     extra: dict[str, Any] = {}
     wall = 0.0
     bar = Progress(plant.samples, sc.run.period_s, enabled=progress)
@@ -159,7 +161,9 @@ def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = F
             finally:
                 bar.close()
             wall = time.perf_counter() - t0
-            if stop.flag and not plant.done:
+            if plant.stopped:
+                error, diverged = plant.stopped, True
+            elif stop.flag and not plant.done:
                 error = f"interrupted at sample {plant.k} of {plant.samples}"
         except TransportError as exc:
             error = str(exc)
@@ -167,16 +171,18 @@ def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = F
         gathered = fabric.gather([p for p in PEERS if p in fabric.alive], timeout_s=grace)
         ledgers = _ledgers(ep, gathered, extra)
         extra["plant"] = plant.counters()
+        if plant.stopped:
+            extra["stopped"] = plant.stopped
         extra["faults"] = {"events": loop.faults,
                            "on_controller_loss": sc.control.on_controller_loss}
         trace = plant.trace.arrays()
-        rep = report.build(sc, trace, ledgers, wall, "zenoh", extra) if len(plant.trace) else None
+        rep = report.build(sc, trace, ledgers, wall, "zenoh", extra)
         if monitored and rep is not None:
             fabric.put(keys.report, encode_report(rep))
         fabric.put(keys.sync("end"), b"")
         fabric.wait_gone(peers, timeout_s=grace)  # so that none mistakes our exit for a crash
         fabric.close()
-    return PlantResult(rep, trace, error)
+    return PlantResult(rep, trace, error, diverged)
 
 
 def _ledgers(ep: Endpoint, gathered: dict[str, bytes], extra: dict[str, Any]) -> dict[str, Any]:

@@ -18,10 +18,11 @@ from etc_cosim.plant import trace
 from etc_cosim.plant.actuator import Actuator
 from etc_cosim.plant.disturbance import Disturbance
 from etc_cosim.plant.dynamics import TrueArm
-from etc_cosim.plant.node import PlantNode
+from etc_cosim.plant.node import Limits, PlantNode
 from etc_cosim.plant.sensor import Sensor
 from etc_cosim.protocol import COMMAND, OBSERVER, SAMPLE, Node
 from etc_cosim.wire.impair import LinkModel
+from etc_cosim.wire.schema import MAX_ABS
 
 
 def arm_params(sc: Scenario) -> LinkParams:
@@ -88,7 +89,12 @@ def plant(sc: Scenario, lockstep: bool = True, truth: bool = False) -> PlantNode
                      qd0=sc.initial.qd, lockstep=lockstep, truth=truth,
                      resend_after=sc.trigger.resend_after,
                      on_controller_loss=sc.control.on_controller_loss,
-                     command_delay=command_delay(sc))
+                     command_delay=command_delay(sc), limits=limits(sc))
+
+
+def limits(sc: Scenario) -> Limits:
+    s = sc.safety
+    return Limits(q=s.max_abs_q, qd=s.max_abs_qd, tau=s.max_abs_tau, wire=MAX_ABS)
 
 
 def observer(sc: Scenario) -> ObserverNode:
