@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+import types
 import typing
 from dataclasses import asdict, dataclass, field, fields, is_dataclass
 from pathlib import Path
@@ -48,18 +49,44 @@ class RunConfig:
         return round(self.duration_s / self.period_s)
 
 
+ARM_MODELS = ("two_link", "chain", "urdf")
+
+
 @dataclass(frozen=True)
 class ArmConfig:
-    model: str = "two_link"        # "two_link" (closed form) or "chain" (general n-link)
+    """The arm: the paper's closed form, a planar chain, or a URDF (the last two need Pinocchio).
+
+    two_link and chain use the link parameters m, l, r, I and g (a planar arm in the x-y plane,
+    gravity along -y). urdf reads `urdf` (a file) or `robot` (a name from example-robot-data);
+    `joints` names the controlled joints (empty: every movable joint but the robot's gripper),
+    every other joint is locked at 0. `tool_frame` is where the disturbance force acts (empty:
+    the tip of a planar arm, the robot's tool frame, or a URDF's last frame).
+    """
+
+    model: str = "two_link"
     m: tuple[float, ...] = (2.00, 0.85)
     l: tuple[float, ...] = (0.35, 0.31)
     r: tuple[float, ...] = (0.175, 0.155)   # ASSUMPTION r_i = l_i / 2 (not printed)
     I: tuple[float, ...] = (0.06125, 0.02042125)
     g: float = 9.81                          # ASSUMPTION
+    urdf: str = ""
+    robot: str = ""
+    package_dirs: tuple[str, ...] = ()       # where package:// meshes resolve (urdf only)
+    joints: tuple[str, ...] = ()
+    tool_frame: str = ""
 
     def __post_init__(self) -> None:
-        _check(self.model in ("two_link", "chain"), "arm.model", self.model,
-               "expected 'two_link' or 'chain'")
+        _check(self.model in ARM_MODELS, "arm.model", self.model,
+               "expected 'two_link', 'chain' or 'urdf'")
+        if self.model == "urdf":
+            _check(bool(self.urdf) != bool(self.robot), "arm.urdf", self.urdf or self.robot,
+                   "a urdf model needs exactly one of arm.urdf (a file) and arm.robot (a name)")
+            _check(len(set(self.joints)) == len(self.joints), "arm.joints", self.joints,
+                   "names a joint twice")
+            return
+        for name in ("urdf", "robot", "joints", "package_dirs"):
+            _check(not getattr(self, name), f"arm.{name}", getattr(self, name),
+                   "only for arm.model = 'urdf'")
         n = len(self.m)
         _check(n >= 1, "arm.m", self.m, "needs at least one link")
         _check(self.model != "two_link" or n == 2, "arm.m", self.m, "two_link needs 2 links")
@@ -68,10 +95,12 @@ class ArmConfig:
             _per_joint(f"arm.{name}", value, n)
             _check(all(v > 0 for v in value), f"arm.{name}", value, "entries must be > 0")
         _check(self.g >= 0, "arm.g", self.g, "must be >= 0")
+        _check(self.tool_frame in ("", "tip"), "arm.tool_frame", self.tool_frame,
+               "a planar arm has one tool frame: 'tip'")
 
     @property
-    def n_joints(self) -> int:
-        return len(self.m)
+    def planar(self) -> bool:
+        return self.model != "urdf"
 
 
 @dataclass(frozen=True)
@@ -105,12 +134,24 @@ class DisturbanceConfig:
     force: str = "products"            # ASSUMPTION: f read as products; or "differences", "none"
     force_omega: tuple[float, ...] = (0.5, 0.8)
     force_gain: float = 1.0
+    # The paper's f(t) has two components f1, f2 (in the plane of its arm). In 3-D they act at
+    # arm.tool_frame along these directions (N per unit of f_i), and optionally as torques
+    # (N m per unit); axes "world" (world-aligned, the paper's) or "local" (the tool frame's).
+    force_axes: tuple[tuple[float, ...], ...] = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
+    torque_axes: tuple[tuple[float, ...], ...] = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    axes: str = "world"
 
     def __post_init__(self) -> None:
         _check(self.force in ("products", "differences", "none"), "disturbance.force",
                self.force, "expected 'products', 'differences' or 'none'")
         _check(len(self.force_omega) == 2, "disturbance.force_omega", self.force_omega,
                "needs 2 entries")
+        for name in ("force_axes", "torque_axes"):
+            value = getattr(self, name)
+            _check(len(value) == 2 and all(len(a) == 3 for a in value), f"disturbance.{name}",
+                   value, "needs two 3-vectors, one per component of f(t)")
+        _check(self.axes in ("world", "local"), "disturbance.axes", self.axes,
+               "expected 'world' or 'local'")
 
 
 @dataclass(frozen=True)
@@ -136,16 +177,27 @@ class ObserverConfig:
                self.chi1_update, "expected 'trapezoid' or 'euler'")
 
 
+Gain = float | tuple[float, ...]   # one number for every joint, or one per joint
+GAINS = tuple(f"k{i}" for i in range(1, 9))
+
+
+def per_joint(value: Gain, n: int) -> tuple[float, ...]:
+    """A scalar-or-list setting as one value per joint (lengths are checked by Scenario)."""
+    return (value,) * n if isinstance(value, float) else value
+
+
 @dataclass(frozen=True)
 class ControlConfig:
-    k1: float = 1.0
-    k2: float = 2.5
-    k3: float = 0.025
-    k4: float = 1e-7
-    k5: float = 0.0025
-    k6: float = 0.025
-    k7: float = 0.025
-    k8: float = 1e-9
+    """The gains of (26) and (36): the paper's diagonal matrices, a number or one per joint."""
+
+    k1: Gain = 1.0
+    k2: Gain = 2.5
+    k3: Gain = 0.025
+    k4: Gain = 1e-7
+    k5: Gain = 0.0025
+    k6: Gain = 0.025
+    k7: Gain = 0.025
+    k8: Gain = 1e-9
     m: int = 9
     n: int = 13
     initial_jump: str = "none"         # ASSUMPTION: no phi_p jump fed forward at t = 0
@@ -153,9 +205,10 @@ class ControlConfig:
                                        # tau = G(x) - w_hat, no feedback terms
 
     def __post_init__(self) -> None:
-        for i in range(1, 9):
-            name = f"k{i}"
-            _check(getattr(self, name) > 0, f"control.{name}", getattr(self, name), "must be > 0")
+        for name in GAINS:
+            value = getattr(self, name)
+            _check(all(v > 0 for v in per_joint(value, 1)), f"control.{name}", value,
+                   "must be > 0")
         _check(0 < self.m < self.n, "control.m", self.m, f"needs 0 < m < n = {self.n}")
         _check(self.initial_jump in ("none", "from_zero"), "control.initial_jump",
                self.initial_jump, "expected 'none' or 'from_zero'")
@@ -166,8 +219,8 @@ class ControlConfig:
 @dataclass(frozen=True)
 class TriggerConfig:
     etc: bool = True                   # false: every sample updates both loops (no-ETC)
-    rho_p: tuple[float, ...] = (0.1, 0.4)
-    rho_nu: tuple[float, ...] = (0.1, 0.4)
+    rho_p: Gain = (0.1, 0.4)           # a number for every joint, or one per joint
+    rho_nu: Gain = (0.1, 0.4)
     resend_after: int = 0              # beyond the paper: re-sample a joint whose command has
                                        # not arrived within this many samples (0: off)
 
@@ -175,7 +228,7 @@ class TriggerConfig:
         _check(self.resend_after >= 0, "trigger.resend_after", self.resend_after, "must be >= 0")
         for name in ("rho_p", "rho_nu"):
             value = getattr(self, name)
-            _check(all(0 < v < 1 for v in value), f"trigger.{name}", value,
+            _check(all(0 < v < 1 for v in per_joint(value, 1)), f"trigger.{name}", value,
                    "entries must be in (0, 1)")
 
 
@@ -230,13 +283,27 @@ class Scenario:
     impair: ImpairConfig = field(default_factory=ImpairConfig)
 
     def __post_init__(self) -> None:
-        n = self.arm.n_joints
-        _per_joint("initial.q", self.initial.q, n)
+        n = self.n_joints
+        _check(n >= 1, "initial.q", self.initial.q, "needs one entry per controlled joint")
+        if self.arm.joints:
+            _per_joint("initial.q", self.initial.q, n)
         _per_joint("initial.qd", self.initial.qd, n)
         _per_joint("trajectory.offset", self.trajectory.offset, n)
         _per_joint("trajectory.amplitude", self.trajectory.amplitude, n)
-        _per_joint("trigger.rho_p", self.trigger.rho_p, n)
-        _per_joint("trigger.rho_nu", self.trigger.rho_nu, n)
+        for section, names in (("trigger", ("rho_p", "rho_nu")), ("control", GAINS)):
+            for name in names:
+                value = getattr(getattr(self, section), name)
+                if not isinstance(value, float):
+                    _per_joint(f"{section}.{name}", value, n)
+
+    @property
+    def n_joints(self) -> int:
+        """Joints of the planar arms' links; of a URDF, of arm.joints or else of initial.q.
+
+        A URDF's own count is checked against this when the model is built (shell.wiring)."""
+        if self.arm.planar:
+            return len(self.arm.m)
+        return len(self.arm.joints) if self.arm.joints else len(self.initial.q)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -302,6 +369,9 @@ def _build(cls: Any, data: Any, prefix: str) -> Any:
 
 def _coerce(tp: Any, value: Any, name: str) -> Any:
     origin = typing.get_origin(tp)
+    if origin is types.UnionType:   # a number or a list of them (Gain)
+        scalar, listed = typing.get_args(tp)
+        return _coerce(listed if isinstance(value, list | tuple) else scalar, value, name)
     if origin is tuple:
         inner = typing.get_args(tp)[0]
         if not isinstance(value, list | tuple):

@@ -6,7 +6,7 @@ ETM-nu fires. It keeps no clock: it is purely reactive.
 
 from __future__ import annotations
 
-from etc_cosim.core.laws import LawGains, phi
+from etc_cosim.core.laws import JointLaws, phi
 from etc_cosim.core.trajectory import SumOfSines
 from etc_cosim.protocol import (
     COMMAND,
@@ -27,10 +27,10 @@ class ControllerNode:
     subscriptions: tuple[str, ...] = (SAMPLE,)
     publications: tuple[str, ...] = (COMMAND, NOCOMMAND)
 
-    def __init__(self, traj: SumOfSines, gains_p: LawGains, gains_nu: LawGains, n_joints: int):
-        self.traj, self.gp, self.gv = traj, gains_p, gains_nu
-        self._phi_p = [0.0] * n_joints
-        self._next_seq = [0] * n_joints
+    def __init__(self, traj: SumOfSines, laws: tuple[JointLaws, ...]):
+        self.traj, self.laws = traj, laws
+        self._phi_p = [0.0] * len(laws)
+        self._next_seq = [0] * len(laws)
 
     def start(self) -> list[Out]:
         return []
@@ -49,9 +49,9 @@ class ControllerNode:
         xd, vd, _ = self.traj.at(s.t)
         phi_p = u_nu = None
         if s.etm_p:
-            phi_p = self._phi_p[j] = phi(s.q - xd[j], self.gp)          # in (26)
+            phi_p = self._phi_p[j] = phi(s.q - xd[j], self.laws[j].p)          # in (26)
         if s.etm_nu:
-            u_nu = phi(s.qd - (vd[j] + self._phi_p[j]), self.gv)        # in (36)
+            u_nu = phi(s.qd - (vd[j] + self._phi_p[j]), self.laws[j].nu)       # in (36)
         return [(COMMAND, j, Command(s.k, s.seq, j, phi_p, u_nu))]
 
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from etc_cosim.core.arm import ArmModel, Mat, Vec, matvec, solve
+from etc_cosim.core.arm import ArmModel, Vec
 from etc_cosim.core.laws import sig
 
 
@@ -48,7 +48,7 @@ class FixedTimeObserver:
         zero = (0.0,) * model.n
         self.xa, self.xad = zero, zero        # auxiliary system at rest (ASSUMPTION)
         self.chi1_hat, self.chi2_hat = zero, zero
-        self._M_prev: Mat | None = None
+        self._x_prev: Vec | None = None     # the state of the last sample, for M there
 
     def _N(self, e1: float, e2: float) -> float:
         k = self.k
@@ -58,24 +58,24 @@ class FixedTimeObserver:
     def update(self, x: Vec, nu: Vec, qdd: Vec, tau_prev: Vec) -> Vec:
         """Advance to this sample and return w_hat (19)."""
         h, l1 = self.h, self.k.lambda1
-        M, Cqd, G = self.model.terms(x, nu)
-        Minv_tau = solve(M, tau_prev)
-        if self._M_prev is not None:
+        model = self.model
+        Minv_tau = model.solve(x, tau_prev)
+        if self._x_prev is not None:
             # (14) over the last period, its M^-1 tau averaged over both ends
-            Minv_tau_prev = solve(self._M_prev, tau_prev)
+            Minv_tau_prev = model.solve(self._x_prev, tau_prev)
             xadd = [-l1 * v + 0.5 * (a + b)
                     for v, a, b in zip(self.xad, Minv_tau_prev, Minv_tau, strict=True)]
             self.xa = tuple([p + h * v + 0.5 * h * h * a
                              for p, v, a in zip(self.xa, self.xad, xadd, strict=True)])
             self.xad = tuple([v + h * a for v, a in zip(self.xad, xadd, strict=True)])
-        self._M_prev = M
+        self._x_prev = x
 
         # y'/lambda2 = chi2' = q'' - xa'', with xa'' from (14)
         dchi2 = [a + l1 * v - b for a, v, b in zip(qdd, self.xad, Minv_tau, strict=True)]
         w_lump_hat = [l1 * c2 + d for c2, d in zip(self.chi2_hat, dchi2, strict=True)]  # (18)
         # (19) with Phi = -M^-1 (C nu + G): w_hat = M (w_lump_hat - lambda1 nu) + C nu + G
-        Mw = matvec(M, tuple([a - l1 * v for a, v in zip(w_lump_hat, nu, strict=True)]))
-        w_hat = tuple([a + c + g for a, c, g in zip(Mw, Cqd, G, strict=True)])
+        w_hat = model.inverse(x, nu, tuple([a - l1 * v for a, v in zip(w_lump_hat, nu,
+                                                                       strict=True)]))
 
         c1h_new, c2h_new = [], []
         for xi, ai, vi, avi, c1h, c2h, d in zip(x, self.xa, nu, self.xad, self.chi1_hat,

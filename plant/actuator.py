@@ -12,7 +12,7 @@ instead, which brings the velocity loop on track at once at the price of one lar
 
 from __future__ import annotations
 
-from etc_cosim.core.arm import ArmModel, Vec, matvec
+from etc_cosim.core.arm import ArmModel, Vec
 from etc_cosim.core.trajectory import SumOfSines
 
 
@@ -44,12 +44,12 @@ class Actuator:
             self._kick = False
             self._jump = [jmp + v + (p or 0.0) for jmp, v, p in zip(self._jump, vd, self.phi_p,
                                                                     strict=True)]
-        M, Cqd, G = self.model.terms(q, qd)
         if self.gravity_only:
             self._jump = [0.0] * len(q)
+            _, G = self.model.bias(q, qd)
             return tuple(g - w for g, w in zip(G, w_hat, strict=True))
         acc = tuple(u + a + jmp / self.h
                     for u, a, jmp in zip(self.u_nu, xdd, self._jump, strict=True))
         self._jump = [0.0] * len(q)
-        Ma = matvec(M, acc)
-        return tuple(m + c + g - w for m, c, g, w in zip(Ma, Cqd, G, w_hat, strict=True))  # (36)
+        # (36): M(x) (u_nu + alpha_nu') + C(x, nu) nu + G(x), less w_hat
+        return tuple(f - w for f, w in zip(self.model.inverse(q, qd, acc), w_hat, strict=True))

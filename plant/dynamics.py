@@ -9,7 +9,7 @@ accelerometer at the joints would read.
 
 from __future__ import annotations
 
-from etc_cosim.core.arm import ArmModel, Vec, solve
+from etc_cosim.core.arm import ArmModel, Vec
 from etc_cosim.plant.disturbance import Disturbance
 
 
@@ -20,13 +20,14 @@ class TrueArm:
 
     def accel(self, t: float, q: Vec, qd: Vec, tau: Vec) -> tuple[Vec, Vec]:
         """Return (q'', w) at this state under torque tau."""
-        M, Cqd, G = self.model.terms(q, qd)
-        if self.disturbance is None:
+        model, dist = self.model, self.disturbance
+        Cqd, G = model.bias(q, qd)
+        if dist is None:
             w: Vec = (0.0,) * len(q)
         else:
-            w = self.disturbance.w(t, Cqd, G, self.model.jacobian(q))
+            w = dist.w(Cqd, G, model.tool_torques(q, dist.wrench(t), dist.local))
         rhs = tuple([ta - c - g + wi for ta, c, g, wi in zip(tau, Cqd, G, w, strict=True)])
-        return solve(M, rhs), w  # (3)
+        return model.solve(q, rhs), w  # (3)
 
     def step(self, t: float, q: Vec, qd: Vec, tau: Vec, h: float, substeps: int) -> tuple[Vec, Vec]:
         """Classical RK4 over [t, t + h] in `substeps` equal steps, tau held."""

@@ -8,16 +8,14 @@ trigger, last event and held error. Both fire at t = 0; with ETC off both fire e
 from __future__ import annotations
 
 from etc_cosim.core.arm import Vec
-from etc_cosim.core.laws import LawGains, phi, trigger
+from etc_cosim.core.laws import JointLaws, phi, trigger
 from etc_cosim.core.trajectory import SumOfSines
 
 
 class Sensor:
-    def __init__(self, traj: SumOfSines, gains_p: LawGains, gains_nu: LawGains,
-                 rho_p: Vec, rho_nu: Vec, etc: bool):
-        n = len(rho_p)
-        self.traj, self.gp, self.gv = traj, gains_p, gains_nu
-        self.rho_p, self.rho_nu, self.etc = rho_p, rho_nu, etc
+    def __init__(self, traj: SumOfSines, laws: tuple[JointLaws, ...], etc: bool):
+        n = len(laws)
+        self.traj, self.laws, self.etc = traj, laws, etc
         self._phi_p_k = [0.0] * n     # phi_p(e_p(t_k)) of the last ETM-p event
         self._phi_nu_k = [0.0] * n    # phi_nu(e_nu(t_k)) of the last ETM-nu event
         self._started = False
@@ -36,18 +34,18 @@ class Sensor:
         force_all = not (self.etc and self._started)
         self._started = True
         fired, e_p, e_nu = [], [], []
-        for j in range(len(q)):
+        for j, law in enumerate(self.laws):
             force = force_all or j in self._force
             ep = q[j] - xd[j]
-            phi_p = phi(ep, self.gp)
+            phi_p = phi(ep, law.p)
             z_p = phi_p - self._phi_p_k[j]                                  # (27)
-            p = force or trigger(z_p, ep, self.rho_p[j], self.gp) >= 0.0    # (28)-(29)
+            p = force or trigger(z_p, ep, law.rho_p, law.p) >= 0.0          # (28)-(29)
             if p:
                 self._phi_p_k[j] = phi_p
             env = qd[j] - (vd[j] + self._phi_p_k[j])  # e_nu = nu - alpha_nu (26)
-            phi_nu = phi(env, self.gv)
+            phi_nu = phi(env, law.nu)
             z_nu = phi_nu - self._phi_nu_k[j]                               # (37)
-            v = force or trigger(z_nu, env, self.rho_nu[j], self.gv) >= 0.0  # (38)-(39)
+            v = force or trigger(z_nu, env, law.rho_nu, law.nu) >= 0.0      # (38)-(39)
             if v:
                 self._phi_nu_k[j] = phi_nu
             fired.append((p, v))

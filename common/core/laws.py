@@ -4,6 +4,9 @@ phi(e) = -sign(e) (k1 |e|^(2-m/n) + k2 |e|^(m/n) + k3 |e| + k4) is the position 
 alpha_nu (26) with gains k1..k4 and the velocity law inside tau (36) with gains k5..k8; the
 trigger functions (28) and (38) share its shape too. The sensor and the controller both call
 these, so a trigger and the law it guards can never disagree.
+
+The paper's gains are diagonal matrices (one value per joint), and so are rho_p and rho_nu:
+`JointLaws` holds one joint's share of them, and a run has one per joint.
 """
 
 from __future__ import annotations
@@ -25,6 +28,17 @@ class LawGains:
     @classmethod
     def from_paper(cls, k: tuple[float, float, float, float], m: int, n: int) -> LawGains:
         return cls(k[0], k[1], k[2], k[3], 2.0 - m / n, m / n)
+
+
+@dataclass(frozen=True)
+class JointLaws:
+    """One joint's laws and triggers: phi_p (k1..k4), phi_nu (k5..k8), rho_p of (28), rho_nu
+    of (38)."""
+
+    p: LawGains
+    nu: LawGains
+    rho_p: float
+    rho_nu: float
 
 
 def sig(a: float, v: float) -> float:

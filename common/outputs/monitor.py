@@ -19,7 +19,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from etc_cosim.core.arm import PlanarChain, Vec
+from etc_cosim.core.arm import Vec, planar_points
 from etc_cosim.protocol import (
     COMMAND,
     ESTIMATE,
@@ -79,8 +79,8 @@ def blueprint(n: int) -> rrb.Blueprint:
 class Recorder:
     """Columns of one run, flushed to a RecordingStream in batches."""
 
-    def __init__(self, rec: rr.RecordingStream, n: int, period_s: float, arm: PlanarChain):
-        self.rec, self.n, self.h, self.arm = rec, n, period_s, arm
+    def __init__(self, rec: rr.RecordingStream, n: int, period_s: float, links: Vec):
+        self.rec, self.n, self.h, self.links = rec, n, period_s, links
         self.rows: dict[str, list[tuple[int, float]]] = defaultdict(list)   # path -> (k, value)
         self.counts: dict[str, list[int]] = defaultdict(lambda: [0, 0])     # link -> msgs, bytes
         self._last_event: dict[str, int] = {}
@@ -116,7 +116,8 @@ class Recorder:
     def measurement(self, m: Measurement) -> None:
         for j in range(self.n):
             self.rows[f"joint/{j + 1}/q"].append((m.k, m.q[j]))
-        self._arm_rows.append((m.k, self.arm.joints(m.q), self.arm.tip(m.q)))
+        points = planar_points(self.links, m.q)
+        self._arm_rows.append((m.k, points, points[-1]))
         for link in (MEASUREMENT, ESTIMATE, SAMPLE, COMMAND):
             self.rows[f"links/{link}/sent"].append((m.k, float(self.counts[link][0])))
             self.rows[f"links/{link}/baseline"].append(
@@ -152,7 +153,7 @@ class Recorder:
         for j in range(self.n):
             for name in ("x_d", "e_p", "e_nu", "w", "tau"):
                 self.rows[f"joint/{j + 1}/{name}"].append((t.k, getattr(t, name)[j]))
-        self._desired.append((t.k, self.arm.tip(t.x_d)))
+        self._desired.append((t.k, planar_points(self.links, t.x_d)[-1]))
         w_hat = self._w_hat.pop(t.k, None)
         if w_hat is None:
             self._w[t.k] = t.w

@@ -21,7 +21,7 @@ OBSERVER_FROM_S = 5.0
 def build(sc: Scenario, trace: dict[str, np.ndarray], ledgers: dict[str, dict[str, Any]],
           wall_time_s: float, transport: str, extra: dict[str, Any] | None = None
           ) -> dict[str, Any]:
-    n, samples = sc.arm.n_joints, len(trace["t"])
+    n, samples = sc.n_joints, len(trace["t"])
     t, e_p = trace["t"], np.abs(trace["e_p"])
     h = sc.run.period_s
     triggers = {}

@@ -11,9 +11,7 @@ import time
 from typing import Any
 
 from etc_cosim.config import Scenario
-from etc_cosim.core.arm import PlanarChain
 from etc_cosim.protocol import LINKS, MONITOR
-from etc_cosim.shell import wiring
 from etc_cosim.shell.options import Options
 from etc_cosim.shell.roles import Stop, pin
 from etc_cosim.wire.keys import Keys
@@ -27,11 +25,10 @@ def serve_monitor(sc: Scenario, net: NetConfig, opts: Options, sink: dict[str, A
 
     pin(opts.pin_cpu)
     stop = Stop()
-    n = sc.arm.n_joints
+    n = sc.n_joints
     keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
-    arm = PlanarChain(wiring.arm_params(sc))
     rec = monitor.open_recording(sc.run.run_id, **sink)
-    recorder = monitor.Recorder(rec, n, sc.run.period_s, arm)
+    recorder = monitor.Recorder(rec, n, sc.run.period_s, sc.arm.l)
     final: dict[str, Any] | None = None
     with open_session(net) as session:
         fabric = stop.fabric = Fabric(session, keys, MONITOR)

@@ -30,7 +30,7 @@ class Outcome:
 
 def run_memory(sc: Scenario, progress: bool = False) -> Outcome:
     """Run the scenario in this process and return its report and trace."""
-    n = sc.arm.n_joints
+    n = sc.n_joints
     codec, keys = Codec(sc.run.run_id, n), Keys(sc.run.run_id, n)
     plant = wiring.plant(sc)
     endpoints = [Endpoint(node, codec, keys, wiring.impairments(sc, node.subscriptions))

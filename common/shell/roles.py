@@ -86,7 +86,7 @@ def serve_responder(sc: Scenario, role: str, net: NetConfig, opts: Options) -> i
     """Run the observer or the controller until the plant ends the run or disappears."""
     pin(opts.pin_cpu)
     stop = Stop()
-    n = sc.arm.n_joints
+    n = sc.n_joints
     keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
     node = wiring.responder(sc, role)
     ep = Endpoint(node, codec, keys, wiring.impairments(sc, node.subscriptions),
@@ -133,7 +133,7 @@ def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = F
     """Run the plant as time master; return the report of whatever was completed."""
     pin(opts.pin_cpu)
     stop = Stop()
-    n = sc.arm.n_joints
+    n = sc.n_joints
     keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
     plant = wiring.plant(sc, lockstep=opts.clock == "lockstep", truth=monitored)
     peers = {*PEERS, MONITOR} if monitored else set(PEERS)

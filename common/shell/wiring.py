@@ -7,10 +7,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from etc_cosim.config import Scenario
+from etc_cosim.config import ConfigError, Scenario, per_joint
 from etc_cosim.controller.node import ControllerNode
-from etc_cosim.core.arm import ArmModel, LinkParams, make_arm
-from etc_cosim.core.laws import LawGains
+from etc_cosim.core.arm import ArmModel, LinkParams, TwoLinkArm
+from etc_cosim.core.laws import JointLaws, LawGains
 from etc_cosim.core.trajectory import SumOfSines
 from etc_cosim.observer.fxo import FixedTimeObserver, ObserverGains
 from etc_cosim.observer.node import ObserverNode
@@ -28,8 +28,43 @@ def arm_params(sc: Scenario) -> LinkParams:
     return LinkParams(m=a.m, l=a.l, r=a.r, I=a.I, g=a.g)
 
 
+ROBOTS_EXTRA = "pip install 'etc-cosim[robots]'"
+
+
 def arm_model(sc: Scenario) -> ArmModel:
-    return make_arm(sc.arm.model, arm_params(sc))
+    """The scenario's arm; a model that cannot be built is a ConfigError naming the setting."""
+    a = sc.arm
+    if a.model == "two_link":
+        return TwoLinkArm(arm_params(sc))
+    try:
+        from etc_cosim.core import pinocchio_arm as pa
+    except ImportError as exc:
+        raise ConfigError(f"arm.model = {a.model!r}: needs Pinocchio ({exc.name} is not "
+                          f"installed): {ROBOTS_EXTRA}") from None
+    try:
+        if a.model == "chain":
+            model: ArmModel = pa.planar_chain(arm_params(sc))
+        elif a.robot:
+            model = pa.from_robot(a.robot, a.joints, a.tool_frame)
+        else:
+            model = pa.from_urdf(a.urdf, a.joints, a.tool_frame)
+    except pa.ArmError as exc:
+        raise ConfigError(str(exc)) from None
+    if model.n != sc.n_joints:
+        raise ConfigError(f"initial.q = {sc.initial.q!r}: needs one entry per controlled joint "
+                          f"({model.n}: {', '.join(model.joint_names)})")
+    return model
+
+
+def urdf_path(sc: Scenario) -> str | None:
+    """The URDF file a urdf scenario's arm comes from (for the 3-D view), else None."""
+    if sc.arm.model != "urdf":
+        return None
+    if sc.arm.urdf:
+        return sc.arm.urdf
+    from etc_cosim.core import pinocchio_arm as pa
+
+    return str(pa.robot_urdf(sc.arm.robot)[0])
 
 
 def trajectory(sc: Scenario) -> SumOfSines:
@@ -37,14 +72,15 @@ def trajectory(sc: Scenario) -> SumOfSines:
     return SumOfSines(t.offset, t.amplitude, t.omega, t.phase)
 
 
-def position_gains(sc: Scenario) -> LawGains:
-    c = sc.control
-    return LawGains.from_paper((c.k1, c.k2, c.k3, c.k4), c.m, c.n)
-
-
-def velocity_gains(sc: Scenario) -> LawGains:
-    c = sc.control
-    return LawGains.from_paper((c.k5, c.k6, c.k7, c.k8), c.m, c.n)
+def joint_laws(sc: Scenario) -> tuple[JointLaws, ...]:
+    """Each joint's share of the diagonal gains k1..k8, rho_p and rho_nu."""
+    c, n = sc.control, sc.n_joints
+    k = [per_joint(getattr(c, f"k{i}"), n) for i in range(1, 9)]
+    rho_p, rho_nu = per_joint(sc.trigger.rho_p, n), per_joint(sc.trigger.rho_nu, n)
+    return tuple(JointLaws(LawGains.from_paper((k[0][j], k[1][j], k[2][j], k[3][j]), c.m, c.n),
+                           LawGains.from_paper((k[4][j], k[5][j], k[6][j], k[7][j]), c.m, c.n),
+                           rho_p[j], rho_nu[j])
+                 for j in range(n))
 
 
 def impairments(sc: Scenario, links: tuple[str, ...]) -> dict[str, LinkModel]:
@@ -64,13 +100,10 @@ def command_delay(sc: Scenario) -> Callable[[int, int], int] | None:
 
 
 def plant(sc: Scenario, lockstep: bool = True, truth: bool = False) -> PlantNode:
-    d = sc.disturbance
     model = arm_model(sc)
     traj = trajectory(sc)
-    dist = (Disturbance(d.c_ratio, d.g_ratio, d.force, d.force_omega, d.force_gain)
-            if d.enabled else None)
-    sensor = Sensor(traj, position_gains(sc), velocity_gains(sc), sc.trigger.rho_p,
-                    sc.trigger.rho_nu, sc.trigger.etc)
+    dist = disturbance(sc)
+    sensor = Sensor(traj, joint_laws(sc), sc.trigger.etc)
     actuator = Actuator(model, traj, sc.run.period_s, sc.control.initial_jump)
     return PlantNode(TrueArm(model, dist), sensor, actuator, period_s=sc.run.period_s,
                      substeps=sc.run.substeps, samples=sc.run.samples, q0=sc.initial.q,
@@ -78,6 +111,14 @@ def plant(sc: Scenario, lockstep: bool = True, truth: bool = False) -> PlantNode
                      resend_after=sc.trigger.resend_after,
                      on_controller_loss=sc.control.on_controller_loss,
                      command_delay=command_delay(sc))
+
+
+def disturbance(sc: Scenario) -> Disturbance | None:
+    d = sc.disturbance
+    if not d.enabled:
+        return None
+    return Disturbance(d.c_ratio, d.g_ratio, d.force, d.force_omega, d.force_gain,
+                       d.force_axes, d.torque_axes, local=d.axes == "local")
 
 
 def observer(sc: Scenario) -> ObserverNode:
@@ -88,7 +129,7 @@ def observer(sc: Scenario) -> ObserverNode:
 
 
 def controller(sc: Scenario) -> ControllerNode:
-    return ControllerNode(trajectory(sc), position_gains(sc), velocity_gains(sc), sc.arm.n_joints)
+    return ControllerNode(trajectory(sc), joint_laws(sc))
 
 
 def responder(sc: Scenario, role: str) -> Node:
