@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from etc_cosim.core.arm import ArmModel, Vec
-from etc_cosim.core.laws import sig
+from etc_cosim.core.laws import sig2
 
 
 @dataclass(frozen=True)
@@ -52,22 +52,27 @@ class FixedTimeObserver:
 
     def _N(self, e1: float, e2: float) -> float:
         k = self.k
-        return (k.eps1 * sig(self._g1, e1) + k.eps1p * e1 + k.eps1pp * sig(self._g1p, e1)
-                + k.eps2 * sig(self._g2, e2) + k.eps2p * e2 + k.eps2pp * sig(self._g2p, e2))
+        s1, s1p = sig2(e1, self._g1, self._g1p)
+        s2, s2p = sig2(e2, self._g2, self._g2p)
+        return (k.eps1 * s1 + k.eps1p * e1 + k.eps1pp * s1p
+                + k.eps2 * s2 + k.eps2p * e2 + k.eps2pp * s2p)
 
     def update(self, x: Vec, nu: Vec, qdd: Vec, tau_prev: Vec) -> Vec:
         """Advance to this sample and return w_hat (19)."""
         h, l1 = self.h, self.k.lambda1
         model = self.model
-        Minv_tau = model.solve(x, tau_prev)
         if self._x_prev is not None:
-            # (14) over the last period, its M^-1 tau averaged over both ends
+            # (14) over the last period, its M^-1 tau averaged over both ends (the last
+            # sample's M first: a model may still hold its factors)
             Minv_tau_prev = model.solve(self._x_prev, tau_prev)
+            Minv_tau = model.solve(x, tau_prev)
             xadd = [-l1 * v + 0.5 * (a + b)
                     for v, a, b in zip(self.xad, Minv_tau_prev, Minv_tau, strict=True)]
             self.xa = tuple([p + h * v + 0.5 * h * h * a
                              for p, v, a in zip(self.xa, self.xad, xadd, strict=True)])
             self.xad = tuple([v + h * a for v, a in zip(self.xad, xadd, strict=True)])
+        else:
+            Minv_tau = model.solve(x, tau_prev)
         self._x_prev = x
 
         # y'/lambda2 = chi2' = q'' - xa'', with xa'' from (14)

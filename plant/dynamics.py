@@ -17,17 +17,25 @@ class TrueArm:
     def __init__(self, model: ArmModel, disturbance: Disturbance | None):
         self.model = model
         self.disturbance = disturbance
+        # The accelerometer's reading at a sample and the first RK4 stage after it share t, q
+        # and qd (the same objects): the terms that do not depend on tau are kept for that one.
+        self._last: tuple[float, Vec, Vec, Vec, Vec, Vec] | None = None
 
     def accel(self, t: float, q: Vec, qd: Vec, tau: Vec) -> tuple[Vec, Vec]:
         """Return (q'', w) at this state under torque tau."""
-        model, dist = self.model, self.disturbance
-        Cqd, G = model.bias(q, qd)
-        if dist is None:
-            w: Vec = (0.0,) * len(q)
+        last = self._last
+        if last is not None and last[0] == t and last[1] is q and last[2] is qd:
+            Cqd, G, w = last[3], last[4], last[5]
         else:
-            w = dist.w(Cqd, G, model.tool_torques(q, dist.wrench(t), dist.local))
+            model, dist = self.model, self.disturbance
+            Cqd, G = model.bias(q, qd)
+            if dist is None:
+                w = (0.0,) * len(q)
+            else:
+                w = dist.w(Cqd, G, model.tool_torques(q, dist.wrench(t), dist.local))
+            self._last = (t, q, qd, Cqd, G, w)
         rhs = tuple([ta - c - g + wi for ta, c, g, wi in zip(tau, Cqd, G, w, strict=True)])
-        return model.solve(q, rhs), w  # (3)
+        return self.model.solve(q, rhs), w  # (3)
 
     def step(self, t: float, q: Vec, qd: Vec, tau: Vec, h: float, substeps: int) -> tuple[Vec, Vec]:
         """Classical RK4 over [t, t + h] in `substeps` equal steps, tau held."""

@@ -8,7 +8,7 @@ trigger, last event and held error. Both fire at t = 0; with ETC off both fire e
 from __future__ import annotations
 
 from etc_cosim.core.arm import Vec
-from etc_cosim.core.laws import JointLaws, phi, trigger
+from etc_cosim.core.laws import JointLaws, phi_and_trigger
 from etc_cosim.core.trajectory import SumOfSines
 
 
@@ -37,15 +37,13 @@ class Sensor:
         for j, law in enumerate(self.laws):
             force = force_all or j in self._force
             ep = q[j] - xd[j]
-            phi_p = phi(ep, law.p)
-            z_p = phi_p - self._phi_p_k[j]                                  # (27)
-            p = force or trigger(z_p, ep, law.rho_p, law.p) >= 0.0          # (28)-(29)
+            phi_p, y_p = phi_and_trigger(ep, self._phi_p_k[j], law.rho_p, law.p)  # (27)-(28)
+            p = force or y_p >= 0.0                                                 # (29)
             if p:
                 self._phi_p_k[j] = phi_p
             env = qd[j] - (vd[j] + self._phi_p_k[j])  # e_nu = nu - alpha_nu (26)
-            phi_nu = phi(env, law.nu)
-            z_nu = phi_nu - self._phi_nu_k[j]                               # (37)
-            v = force or trigger(z_nu, env, law.rho_nu, law.nu) >= 0.0      # (38)-(39)
+            phi_nu, y_nu = phi_and_trigger(env, self._phi_nu_k[j], law.rho_nu, law.nu)  # (37)-(38)
+            v = force or y_nu >= 0.0                                                    # (39)
             if v:
                 self._phi_nu_k[j] = phi_nu
             fired.append((p, v))

@@ -50,6 +50,14 @@ def sig(a: float, v: float) -> float:
     return 0.0
 
 
+def sig2(v: float, a: float, b: float) -> tuple[float, float]:
+    """(sig^a(v), sig^b(v)) at once: |v| is taken once (the observer's N needs both)."""
+    s = abs(v)
+    if v < 0.0:
+        return -(s ** a), -(s ** b)
+    return s ** a, s ** b
+
+
 def phi(e: float, g: LawGains) -> float:
     """The law of (26) and (36): phi(e) = -sign(e) (k_a |e|^a + k_b |e|^b + k_lin |e| + k_0)."""
     if e == 0.0:
@@ -63,3 +71,13 @@ def trigger(z: float, e: float, rho: float, g: LawGains) -> float:
     """Y of (28) and (38): |z| - rho (k_a |e|^a + k_b |e|^b + k_lin |e|) - k_0; fire when >= 0."""
     s = abs(e)
     return abs(z) - rho * (g.k_a * s ** g.a + g.k_b * s ** g.b + g.k_lin * s) - g.k_0
+
+
+def phi_and_trigger(e: float, held: float, rho: float, g: LawGains) -> tuple[float, float]:
+    """phi(e) and the trigger Y for z = phi(e) - held (27), sharing one evaluation of the powers.
+
+    Equal, operation for operation, to `phi(e, g)` and `trigger(phi(e, g) - held, e, rho, g)`."""
+    s = abs(e)
+    part = g.k_a * s ** g.a + g.k_b * s ** g.b + g.k_lin * s
+    p = 0.0 if e == 0.0 else (-(part + g.k_0) if e > 0.0 else part + g.k_0)
+    return p, abs(p - held) - rho * part - g.k_0

@@ -99,6 +99,7 @@ class PinocchioArm:
                         for j in range(1, model.njoints) if model.joints[j].nq == 2]
         self._qt: Vec | None = None
         self._qa = pin.neutral(model)
+        self._factored: Vec | None = None      # the q whose M's Cholesky factors data holds
         self._zero = np.zeros(self.n)
 
     def _config(self, q: Vec) -> np.ndarray:
@@ -123,6 +124,7 @@ class PinocchioArm:
 
     def mass(self, q: Vec) -> np.ndarray:
         """M(q), symmetric (CRBA fills the upper triangle only)."""
+        self._factored = None   # data.M changes; the factors are then recomputed too
         Mu = pin.crba(self.model, self.data, self._config(q))
         return np.triu(Mu) + np.triu(Mu, 1).T
 
@@ -137,8 +139,10 @@ class PinocchioArm:
         return tuple((nle - G).tolist()), tuple(G.tolist())
 
     def solve(self, q: Vec, b: Vec) -> Vec:
-        pin.crba(self.model, self.data, self._config(q))
-        pin.cholesky.decompose(self.model, self.data)
+        if q is not self._factored:   # only solve() writes the factors, so they are q's
+            pin.crba(self.model, self.data, self._config(q))
+            pin.cholesky.decompose(self.model, self.data)
+            self._factored = q
         return tuple(pin.cholesky.solve(self.model, self.data, np.array(b, dtype=float)).tolist())
 
     def inverse(self, q: Vec, qd: Vec, a: Vec) -> Vec:

@@ -16,9 +16,12 @@ class SumOfSines:
         self.offset = offset
         self._terms = [list(zip(a, w, p, strict=True))
                        for a, w, p in zip(amplitude, omega, phase, strict=True)]
+        self._last: tuple[float, tuple[Vec, Vec, Vec]] | None = None
 
     def at(self, t: float) -> tuple[Vec, Vec, Vec]:
-        """Return (x_d, x_d', x_d'') at time t."""
+        """Return (x_d, x_d', x_d'') at time t (the sensor and the servo ask twice per sample)."""
+        if self._last is not None and self._last[0] == t:
+            return self._last[1]
         x, v, a = [], [], []
         for off, terms in zip(self.offset, self._terms, strict=True):
             xi, vi, ai = off, 0.0, 0.0
@@ -30,4 +33,6 @@ class SumOfSines:
             x.append(xi)
             v.append(vi)
             a.append(ai)
-        return tuple(x), tuple(v), tuple(a)
+        out = (tuple(x), tuple(v), tuple(a))
+        self._last = (t, out)
+        return out

@@ -150,7 +150,11 @@ class Codec:
         v = d[name]
         if type(v) is not tuple or len(v) != self.n:
             raise SchemaError("joint_count", f"{name} = {v!r}: expected {self.n} floats")
-        for x in v:
+        # the usual case at once: a finite sum means no inf or NaN, then min and max are exact
+        if (all([type(x) is float for x in v]) and math.isfinite(sum(v))
+                and min(v) >= -MAX_ABS and max(v) <= MAX_ABS):
+            return v
+        for x in v:  # the first offending entry names the reason
             if type(x) is not float:
                 raise SchemaError("type", f"{name} = {v!r}: expected floats")
             if not math.isfinite(x):
