@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import tomllib
-import types
 import typing
 from dataclasses import asdict, dataclass, field, fields, is_dataclass
 from pathlib import Path
@@ -285,7 +284,7 @@ class Scenario:
     def __post_init__(self) -> None:
         n = self.n_joints
         _check(n >= 1, "initial.q", self.initial.q, "needs one entry per controlled joint")
-        if self.arm.joints:
+        if self.arm.planar or self.arm.joints:   # else initial.q defines n
             _per_joint("initial.q", self.initial.q, n)
         _per_joint("initial.qd", self.initial.qd, n)
         _per_joint("trajectory.offset", self.trajectory.offset, n)
@@ -369,7 +368,7 @@ def _build(cls: Any, data: Any, prefix: str) -> Any:
 
 def _coerce(tp: Any, value: Any, name: str) -> Any:
     origin = typing.get_origin(tp)
-    if origin is types.UnionType:   # a number or a list of them (Gain)
+    if origin is not None and origin is not tuple:   # Gain: a number or a list of numbers
         scalar, listed = typing.get_args(tp)
         return _coerce(listed if isinstance(value, list | tuple) else scalar, value, name)
     if origin is tuple:

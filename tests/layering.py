@@ -17,9 +17,11 @@ import tomllib
 from fnmatch import fnmatch
 from pathlib import Path
 
-# Each ring: the module-name patterns it holds. Every module must fall in exactly one.
+# Each ring: the module-name patterns it holds. Every module must fall in exactly one (a module
+# named exactly beats a wildcard: the Pinocchio arm is in the core's folder, not its ring).
 RINGS: dict[str, tuple[str, ...]] = {
     "package": ("etc_cosim", "etc_cosim.plant", "etc_cosim.observer", "etc_cosim.controller"),
+    "pinocchio": ("etc_cosim.core.pinocchio_arm",),
     "core": ("etc_cosim.core", "etc_cosim.core.*", "etc_cosim.plant.dynamics",
              "etc_cosim.plant.disturbance", "etc_cosim.plant.sensor",
              "etc_cosim.plant.actuator", "etc_cosim.observer.fxo"),
@@ -37,6 +39,7 @@ RINGS: dict[str, tuple[str, ...]] = {
 # Only the shell imports the nodes; nothing imports the shell.
 ALLOWED: dict[str, set[str]] = {
     "package": set(),
+    "pinocchio": {"core"},   # only the shell imports it, to build a scenario's arm
     "core": {"core"},
     "config": set(),
     "protocol": {"core"},
@@ -52,6 +55,7 @@ _PURE = {"__future__", "math", "dataclasses", "typing", "numpy", "functools", "c
 # External top-level modules a ring may reach, through its whole import closure (None: any).
 EXTERNAL: dict[str, set[str] | None] = {
     "package": set(),
+    "pinocchio": _PURE | {"pinocchio", "pathlib", "sys"},
     "core": _PURE,
     "config": _PURE | {"tomllib", "pathlib"},
     "protocol": _PURE,
@@ -88,6 +92,9 @@ def modules(root: Path) -> dict[str, Path]:
 
 def ring_of(module: str) -> str | None:
     found = [ring for ring, pats in RINGS.items() if any(fnmatch(module, p) for p in pats)]
+    exact = [ring for ring in found if module in RINGS[ring]]
+    if len(found) > 1 and len(exact) == 1:   # a module named on its own beats a wildcard
+        return exact[0]
     return found[0] if len(found) == 1 else None
 
 

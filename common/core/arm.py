@@ -86,7 +86,8 @@ class TwoLinkArm:
     The tool frame is the tip of link 2, its x axis along the link."""
 
     n = 2
-    joint_names = ("joint1", "joint2")
+    joint_names: tuple[str, ...] = ("joint1", "joint2")
+    tool_frame = "tip"
 
     def __init__(self, p: LinkParams):
         if len(p.m) != 2:

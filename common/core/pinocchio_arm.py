@@ -85,7 +85,7 @@ def robot_urdf(name: str) -> tuple[Path, Robot]:
 class PinocchioArm:
     """An ArmModel on a Pinocchio model whose every joint is controlled (others locked)."""
 
-    def __init__(self, model: pin.Model, tool_frame: str):
+    def __init__(self, model: pin.Model, tool_frame: str, locked: tuple[str, ...] = ()):
         if not model.existFrame(tool_frame):
             raise ArmError("arm.tool_frame", tool_frame,
                            f"no such frame (frames: {', '.join(f.name for f in model.frames)})")
@@ -93,6 +93,7 @@ class PinocchioArm:
         self.n = model.nv
         self.joint_names = tuple(model.names[1:])
         self.tool_frame = tool_frame
+        self.locked = locked      # the joints of the URDF held at 0
         self._fid = model.getFrameId(tool_frame)
         # continuous joints: Pinocchio's configuration holds (cos q, sin q), 2 entries for 1 dof
         self._circle = [(model.joints[j].idx_q, model.joints[j].idx_v)
@@ -179,8 +180,9 @@ def _mat(a: np.ndarray) -> Mat:
 
 
 def _reduce(model: pin.Model, joints: tuple[str, ...], locked: tuple[str, ...],
-            setting: str, value: object) -> pin.Model:
-    """Lock every joint but `joints` (empty: every joint but `locked`) at 0."""
+            setting: str, value: object) -> tuple[pin.Model, tuple[str, ...]]:
+    """Lock every joint but `joints` (empty: every joint but `locked`) at 0; return the model
+    and the names of the joints locked."""
     names = list(model.names[1:])
     unknown = [j for j in (*joints, *locked) if j not in names]
     if unknown:
@@ -188,10 +190,11 @@ def _reduce(model: pin.Model, joints: tuple[str, ...], locked: tuple[str, ...],
                        joints if set(unknown) & set(joints) else value,
                        f"no joint {unknown[0]!r} in the model (joints: {', '.join(names)})")
     keep = set(joints) if joints else set(names) - set(locked)
-    lock = [model.getJointId(j) for j in names if j not in keep]
+    lock = [j for j in names if j not in keep]
     if not lock:
-        return model
-    return pin.buildReducedModel(model, lock, pin.neutral(model))
+        return model, ()
+    return (pin.buildReducedModel(model, [model.getJointId(j) for j in lock], pin.neutral(model)),
+            tuple(lock))
 
 
 def from_urdf(path: str | Path, joints: tuple[str, ...] = (), tool_frame: str = "",
@@ -208,11 +211,11 @@ def from_urdf(path: str | Path, joints: tuple[str, ...] = (), tool_frame: str = 
         raise ArmError(setting, str(path), f"not a URDF Pinocchio can read ({exc})") from None
     if model.nv == 0:
         raise ArmError(setting, str(path), "the URDF has no movable joint")
-    reduced = _reduce(model, joints, locked, setting, str(path))
+    reduced, lock = _reduce(model, joints, locked, setting, str(path))
     bad = [reduced.names[j] for j in range(1, reduced.njoints) if reduced.joints[j].nv != 1]
     if bad:
         raise ArmError(setting, str(path), f"joints with more than one degree of freedom: {bad}")
-    return PinocchioArm(reduced, tool_frame or reduced.frames[len(reduced.frames) - 1].name)
+    return PinocchioArm(reduced, tool_frame or reduced.frames[len(reduced.frames) - 1].name, lock)
 
 
 def from_robot(name: str, joints: tuple[str, ...] = (), tool_frame: str = "") -> PinocchioArm:

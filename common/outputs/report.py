@@ -124,7 +124,16 @@ def format_table(r: dict[str, Any]) -> str:
     sc = r["scenario"]
     lines = [f"run {sc['run_id']}: {r['samples'][0]} samples of {sc['period_s'] * 1e3:g} ms, "
              f"ETC {'on' if sc['etc'] else 'off'}, transport {sc['transport']}, "
-             f"wall time {r['wall_time_s']:.2f} s", ""]
+             f"wall time {r['wall_time_s']:.2f} s"]
+    arm = r.get("arm")
+    if arm:
+        origin = arm["robot"] or arm["urdf"] or ("closed form" if arm["model"] == "two_link"
+                                                 else "planar chain")
+        lines.append(f"arm {arm['model']} ({origin}), tool frame {arm['tool_frame']}, "
+                     f"controlled joints: "
+                     + ", ".join(f"{j + 1} {name}" for j, name in enumerate(arm["joints"]))
+                     + (f"; locked: {', '.join(arm['locked'])}" if arm.get("locked") else ""))
+    lines.append("")
     head = f"{'':34}" + "".join(f"{'joint ' + str(j + 1):>14}" for j in range(n))
     lines.append(head)
 

@@ -46,5 +46,5 @@ def run_memory(sc: Scenario, progress: bool = False) -> Outcome:
         raise StalledError(f"the run stalled at sample {plant.k} of {plant.samples}")
     trace = plant.trace.arrays()
     ledgers = {ep.node.name: ep.ledger.to_dict() for ep in endpoints}
-    extra = {"plant": plant.counters()}
+    extra = {"plant": plant.counters(), "arm": wiring.arm_report(sc, plant.arm.model)}
     return Outcome(report.build(sc, trace, ledgers, wall, "memory", extra), trace)

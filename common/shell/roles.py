@@ -167,6 +167,7 @@ def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = F
         gathered = fabric.gather([p for p in PEERS if p in fabric.alive], timeout_s=grace)
         ledgers = _ledgers(ep, gathered, extra)
         extra["plant"] = plant.counters()
+        extra["arm"] = wiring.arm_report(sc, plant.arm.model)
         extra["faults"] = {"events": loop.faults,
                            "on_controller_loss": sc.control.on_controller_loss}
         trace = plant.trace.arrays()

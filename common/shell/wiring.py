@@ -6,6 +6,7 @@ The nodes never read the scenario: the shell builds their parts here and hands t
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 from etc_cosim.config import ConfigError, Scenario, per_joint
 from etc_cosim.controller.node import ControllerNode
@@ -54,6 +55,14 @@ def arm_model(sc: Scenario) -> ArmModel:
         raise ConfigError(f"initial.q = {sc.initial.q!r}: needs one entry per controlled joint "
                           f"({model.n}: {', '.join(model.joint_names)})")
     return model
+
+
+def arm_report(sc: Scenario, model: ArmModel) -> dict[str, Any]:
+    """What the report says of the arm: its kind, origin, controlled joints and tool frame."""
+    a = sc.arm
+    return {"model": a.model, "robot": a.robot or None, "urdf": a.urdf or None,
+            "joints": list(model.joint_names), "locked": list(getattr(model, "locked", ())),
+            "tool_frame": getattr(model, "tool_frame", "")}
 
 
 def urdf_path(sc: Scenario) -> str | None:

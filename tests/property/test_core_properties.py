@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from etc_cosim import config
-from etc_cosim.core.laws import phi, trigger
+from etc_cosim.core.laws import JointLaws, phi, trigger
 from etc_cosim.core.trajectory import SumOfSines
 from etc_cosim.plant.sensor import Sensor
 from etc_cosim.shell import wiring
@@ -17,7 +17,8 @@ from etc_cosim.shell.reference import run_memory
 
 SC = config.load()
 H = SC.run.period_s
-GP, GV = wiring.position_gains(SC), wiring.velocity_gains(SC)
+LAWS = wiring.joint_laws(SC)
+GP, GV = LAWS[0].p, LAWS[0].nu
 
 
 @st.composite
@@ -63,7 +64,7 @@ def test_default_trajectory_is_half_sin_t():
 # --- the sensor on random smooth motions -------------------------------------------------------
 
 def make_sensor(traj, etc=True, rho=(0.1, 0.4)):
-    return Sensor(traj, GP, GV, rho, rho, etc)
+    return Sensor(traj, tuple(JointLaws(GP, GV, r, r) for r in rho), etc)
 
 
 def drive(sensor, motion, samples, twice=False):

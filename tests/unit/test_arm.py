@@ -13,13 +13,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from etc_cosim import config
-from etc_cosim.core.arm import LinkParams, PlanarChain, TwoLinkArm, make_arm, matvec, solve, tmatvec
+from etc_cosim.core.arm import LinkParams, TwoLinkArm, planar_points
 from etc_cosim.shell import wiring
+
+pa = pytest.importorskip("etc_cosim.core.pinocchio_arm")   # the robots extra
 
 PAPER = config.load().arm
 PAPER_PARAMS = LinkParams(m=PAPER.m, l=PAPER.l, r=PAPER.r, I=PAPER.I, g=PAPER.g)
 TWO = TwoLinkArm(PAPER_PARAMS)
-CHAIN2 = PlanarChain(PAPER_PARAMS)
+CHAIN2 = pa.planar_chain(PAPER_PARAMS)     # the same arm, a Pinocchio model built in code
+PARAMS = {id(TWO): PAPER_PARAMS, id(CHAIN2): PAPER_PARAMS}
 
 FAST = settings(max_examples=40, deadline=None)
 
@@ -46,7 +49,14 @@ def chain_params(draw, n):
 def chain_and_state(draw, sizes=(3, 4)):
     n = draw(st.sampled_from(sizes))
     q, qd = draw(states(n))
-    return PlanarChain(draw(chain_params(n))), q, qd
+    p = draw(chain_params(n))
+    model = pa.planar_chain(p)
+    PARAMS[id(model)] = p
+    return model, q, qd
+
+
+def params(model):
+    return PARAMS[id(model)]
 
 
 def paper_model_and_state():
@@ -115,7 +125,7 @@ def com_positions(p, q):
 def test_chain_mass_matrix_equals_sum_of_link_jacobian_grams(case):
     """M = sum_i m_i Jv_i^T Jv_i + I_i a_i a_i^T, Jv_i by finite differences of the COM."""
     model, q, qd = case
-    p, n = model.p, model.n
+    p, n = params(model), model.n
     dcom = grad_fd(lambda qq: com_positions(p, qq), q)  # (n_q, links, 2)
     M_ref = np.zeros((n, n))
     for i in range(n):
@@ -194,7 +204,8 @@ def test_gravity_is_the_gradient_of_the_potential(case):
     G = arr(model.terms(q, qd)[2])
     dP = grad_fd(model.potential, q)
     # floor: rounding of P's differences, ~2e-10 g sum(m) sum(l) at step 1e-6
-    floor = 1e-8 * (1.0 + model.p.g * sum(model.p.m) * sum(model.p.l))
+    p = params(model)
+    floor = 1e-8 * (1.0 + p.g * sum(p.m) * sum(p.l))
     assert np.allclose(G, dP, rtol=1e-7, atol=floor), (G, dP)
 
 
@@ -202,7 +213,7 @@ def test_gravity_is_the_gradient_of_the_potential(case):
 @given(st.one_of(paper_model_and_state(), chain_and_state()))
 def test_potential_is_g_times_sum_of_mass_times_com_height(case):
     model, q, _ = case
-    p = model.p
+    p = params(model)
     P_ref = p.g * float(np.dot(p.m, com_positions(p, q)[:, 1]))
     assert model.potential(q) == pytest.approx(P_ref, rel=1e-12, abs=1e-12)
 
@@ -210,11 +221,13 @@ def test_potential_is_g_times_sum_of_mass_times_com_height(case):
 @FAST
 @given(st.one_of(paper_model_and_state(), chain_and_state()))
 def test_jacobian_is_the_derivative_of_the_tip_position(case):
+    """Linear rows: d tip / dq; angular rows of a planar arm in x-y: about z, every joint 1."""
     model, q, _ = case
     J = arr(model.jacobian(q))
-    dtip = grad_fd(model.tip, q).T  # 2 x n
-    assert J.shape == (2, model.n)
-    assert np.allclose(J, dtip, rtol=1e-7, atol=1e-8 * sum(model.p.l))
+    dtip = grad_fd(model.tip, q).T  # 3 x n
+    assert J.shape == (6, model.n)
+    assert np.allclose(J[:3], dtip, rtol=1e-7, atol=1e-8 * sum(params(model).l))
+    assert np.allclose(J[3:], [[0.0] * model.n, [0.0] * model.n, [1.0] * model.n], atol=1e-12)
 
 
 @FAST
@@ -222,19 +235,52 @@ def test_jacobian_is_the_derivative_of_the_tip_position(case):
 def test_tip_is_the_end_of_the_last_link(case):
     model, q, _ = case
     th = np.cumsum(q)
-    l = arr(model.p.l)
-    assert model.tip(q) == pytest.approx((l @ np.cos(th), l @ np.sin(th)), rel=1e-12, abs=1e-12)
+    l = arr(params(model).l)
+    assert model.tip(q) == pytest.approx((l @ np.cos(th), l @ np.sin(th), 0.0), rel=1e-12,
+                                         abs=1e-12)
 
 
 @FAST
 @given(chain_and_state(sizes=(2, 3, 4)))
-def test_chain_joints_run_from_the_base_to_the_tip_in_steps_of_link_length(case):
+def test_planar_points_run_from_the_base_to_the_tip_in_steps_of_link_length(case):
     model, q, _ = case
-    pts = np.array(model.joints(q))
+    l = params(model).l
+    pts = np.array(planar_points(l, q))
     assert pts.shape == (model.n + 1, 2)
     assert np.array_equal(pts[0], [0.0, 0.0])
-    assert np.allclose(pts[-1], model.tip(q), rtol=1e-12, atol=1e-12)
-    assert np.allclose(np.hypot(*np.diff(pts, axis=0).T), model.p.l, rtol=1e-12)
+    assert np.allclose(pts[-1], model.tip(q)[:2], rtol=1e-12, atol=1e-12)
+    assert np.allclose(np.hypot(*np.diff(pts, axis=0).T), l, rtol=1e-12)
+
+
+@FAST
+@given(st.one_of(paper_model_and_state(), chain_and_state()),
+       st.lists(st.floats(-50, 50), min_size=6, max_size=6), st.booleans())
+def test_tool_torques_are_j_transpose_times_the_wrench(case, wrench, local):
+    """World axes: J^T W. Local axes: the wrench turned by the tip's angle (x along the link)."""
+    model, q, _ = case
+    W = arr(wrench)
+    if local:
+        c, s = math.cos(sum(q)), math.sin(sum(q))
+        R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        W = np.concatenate([R @ W[:3], R @ W[3:]])
+    want = arr(model.jacobian(q)).T @ W
+    got = arr(model.tool_torques(q, tuple(wrench), local))
+    assert np.allclose(got, want, rtol=1e-10, atol=1e-10)
+
+
+@FAST
+@given(st.one_of(paper_model_and_state(), chain_and_state()),
+       st.lists(st.floats(-50, 50), min_size=4, max_size=4))
+def test_bias_solve_and_inverse_agree_with_the_terms(case, a):
+    """bias = (C qd, G); solve = M^-1 b; inverse = M a + C qd + G, for every model."""
+    model, q, qd = case
+    a = tuple(a[: model.n])
+    M, Cqd, G = (arr(x) for x in model.terms(q, qd))
+    bC, bG = model.bias(q, qd)
+    assert np.allclose(bC, Cqd, rtol=1e-12, atol=1e-12) and np.allclose(bG, G, rtol=1e-12,
+                                                                       atol=1e-12)
+    assert np.allclose(M @ arr(model.solve(q, a)), a, rtol=1e-10, atol=1e-10)
+    assert np.allclose(model.inverse(q, qd, a), M @ arr(a) + Cqd + G, rtol=1e-12, atol=1e-10)
 
 
 # --- the two models agree, and the closed form is the sheet's --------------------------------
@@ -247,7 +293,8 @@ def close(a, b, tol=1e-12):
 
 @settings(max_examples=60, deadline=None)
 @given(states(2))
-def test_chain_with_paper_parameters_equals_two_link_closed_form(state):
+def test_pinocchio_chain_with_paper_parameters_equals_two_link_closed_form(state):
+    """The paper's arm built in code for Pinocchio: M, C qd, G (and all else) to 1e-12."""
     q, qd = state
     for a, b in zip(TWO.terms(q, qd), CHAIN2.terms(q, qd), strict=True):
         close(a, b)
@@ -255,6 +302,12 @@ def test_chain_with_paper_parameters_equals_two_link_closed_form(state):
     close(TWO.jacobian(q), CHAIN2.jacobian(q))
     close(TWO.tip(q), CHAIN2.tip(q))
     close(TWO.potential(q), CHAIN2.potential(q))
+    b = (1.3 * qd[0] - 0.2, 0.7 - qd[1])
+    close(TWO.solve(q, b), CHAIN2.solve(q, b))
+    close(TWO.inverse(q, qd, b), CHAIN2.inverse(q, qd, b))
+    for local in (False, True):
+        W = (0.3, -1.1, 0.4, 0.2, -0.5, 0.9)
+        close(TWO.tool_torques(q, W, local), CHAIN2.tool_torques(q, W, local))
 
 
 @settings(max_examples=60, deadline=None)
@@ -282,68 +335,17 @@ def test_two_link_closed_form_matches_equations_sheet(state):
     close(TWO.coriolis((q1, q2), (qd1, qd2)), C)
     close(Cqd_, arr(C) @ arr([qd1, qd2]))
     close(G_, G)
-    close(TWO.jacobian((q1, q2)), J)
+    close(arr(TWO.jacobian((q1, q2)))[:2], J)
 
 
 def test_build_makes_the_two_link_closed_form_by_default_and_a_chain_on_request():
     assert isinstance(wiring.arm_model(config.load()), TwoLinkArm)
-    assert isinstance(wiring.arm_model(config.load(None, ["arm.model=chain"])), PlanarChain)
+    chain = wiring.arm_model(config.load(None, ["arm.model=chain"]))
+    assert isinstance(chain, pa.PinocchioArm)
+    assert chain.joint_names == ("joint1", "joint2") and chain.tool_frame == "tip"
 
 
-def test_bad_model_name_and_wrong_link_count_raise_value_error():
-    with pytest.raises(ValueError, match=r"arm\.model"):
-        make_arm("three_link", PAPER_PARAMS)
+def test_wrong_link_count_raises_value_error():
     three = LinkParams(m=(1.0,) * 3, l=(1.0,) * 3, r=(0.5,) * 3, I=(0.1,) * 3, g=9.81)
     with pytest.raises(ValueError, match="2 links"):
         TwoLinkArm(three)
-
-
-# --- the small linear-algebra helpers --------------------------------------------------------
-
-@st.composite
-def matrix_and_vectors(draw, square):
-    rows = draw(st.integers(2, 4))
-    cols = rows if square else draw(st.integers(2, 4))
-    el = st.floats(-5, 5)
-    A = tuple(tuple(draw(el) for _ in range(cols)) for _ in range(rows))
-    x = tuple(draw(el) for _ in range(cols))
-    y = tuple(draw(el) for _ in range(rows))
-    return A, x, y
-
-
-def check_products(A, x, y):
-    assert np.allclose(matvec(A, x), arr(A) @ arr(x), rtol=1e-12, atol=1e-12)
-    assert np.allclose(tmatvec(A, y), arr(A).T @ arr(y), rtol=1e-12, atol=1e-12)
-    assert len(matvec(A, x)) == len(A)
-    assert len(tmatvec(A, y)) == len(A[0])
-
-
-@settings(max_examples=60, deadline=None)
-@given(matrix_and_vectors(square=True))
-def test_matvec_and_tmatvec_equal_numpy_for_square_matrices(case):
-    check_products(*case)
-
-
-@settings(max_examples=60, deadline=None)
-@given(matrix_and_vectors(square=False))
-def test_tmatvec_equals_numpy_for_2_x_n_jacobians_and_any_shape(case):
-    A, _, y = case
-    assert np.allclose(tmatvec(A, y), arr(A).T @ arr(y), rtol=1e-12, atol=1e-12)
-
-
-def test_matvec_of_a_3_x_2_matrix_and_a_2_vector_is_a_3_vector():
-    """matvec documents plain `A x`; a 3 x 2 matrix times a 2-vector must give a 3-vector."""
-    A = ((1.0, 2.0), (3.0, 4.0), (5.0, 6.0))
-    assert matvec(A, (1.0, 1.0)) == (3.0, 7.0, 11.0)
-
-
-@settings(max_examples=60, deadline=None)
-@given(st.one_of(paper_model_and_state(), chain_and_state()),
-       st.lists(st.floats(-50, 50), min_size=4, max_size=4))
-def test_solve_inverts_the_mass_matrix(case, b):
-    model, q, qd = case
-    M = model.terms(q, qd)[0]
-    b = tuple(b[: model.n])
-    x = solve(M, b)
-    assert len(x) == model.n
-    assert np.allclose(arr(M) @ arr(x), b, rtol=1e-10, atol=1e-10)

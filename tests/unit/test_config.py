@@ -48,7 +48,7 @@ def test_defaults_are_the_papers_section_4():
 def test_default_arm_is_table_1_with_r_half_of_l():
     arm = config.load().arm
     assert arm.model == "two_link"
-    assert arm.n_joints == 2
+    assert config.load().n_joints == 2
     assert arm.m == (2.0, 0.85)
     assert arm.l == (0.35, 0.31)
     assert arm.r == tuple(li / 2 for li in arm.l)
@@ -140,7 +140,7 @@ def test_a_three_link_chain_loads_when_every_per_joint_setting_agrees():
                            "trajectory.omega=[[1], [1], [1]]",
                            "trajectory.phase=[[0], [0], [0]]",
                            "trigger.rho_p=[0.1, 0.1, 0.1]", "trigger.rho_nu=[0.1, 0.1, 0.1]"])
-    assert s.arm.n_joints == 3
+    assert s.n_joints == 3
 
 
 # -- errors name the field and the value -----------------------------------------------------

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from etc_cosim import config
-from etc_cosim.core.arm import LinkParams, PlanarChain, matvec
+from etc_cosim.core.arm import LinkParams
 from etc_cosim.plant.disturbance import Disturbance
 from etc_cosim.plant.dynamics import TrueArm
 from etc_cosim.shell import wiring
@@ -19,18 +19,24 @@ from etc_cosim.shell import wiring
 SC = config.load()
 H = SC.run.period_s                       # 1 ms
 TWO = wiring.arm_model(SC)
-CHAIN3 = PlanarChain(LinkParams(m=(1.0, 0.7, 0.4), l=(0.4, 0.3, 0.25), r=(0.2, 0.12, 0.1),
-                                I=(0.02, 0.01, 0.005), g=9.81))
+try:
+    from etc_cosim.core import pinocchio_arm as pa
+except ImportError:   # the robots extra is not installed: only the closed form is tested
+    pa = None
+CHAIN3 = (pa.planar_chain(LinkParams(m=(1.0, 0.7, 0.4), l=(0.4, 0.3, 0.25),
+                                     r=(0.2, 0.12, 0.1), I=(0.02, 0.01, 0.005), g=9.81))
+          if pa else None)
+needs_pinocchio = pytest.mark.skipif(pa is None, reason="needs the robots extra")
 
 
 def paper_disturbance():
-    d = SC.disturbance
-    return Disturbance(d.c_ratio, d.g_ratio, d.force, d.force_omega, d.force_gain)
+    return wiring.disturbance(SC)
 
 
 def test_default_scenario_disturbance_is_the_papers():
     assert paper_disturbance().__dict__ == Disturbance(0.2, 0.2, "products", (0.5, 0.8),
                                                        1.0).__dict__
+    assert paper_disturbance().wrench(1.3) == (*paper_disturbance().f(1.3), 0.0, 0.0, 0.0, 0.0)
 
 
 # --- the disturbance of (4) ------------------------------------------------------------------
@@ -65,12 +71,13 @@ def test_accel_solves_the_true_plant_of_eq_1(q, qd, tau, t):
     dist = paper_disturbance()
     qdd, w = TrueArm(TWO, dist).accel(t, q, qd, tau)
     M, Cqd, G = (np.asarray(a) for a in TWO.terms(q, qd))
-    JTf = np.asarray(TWO.jacobian(q)).T @ np.asarray(dist.f(t))
+    JTf = np.asarray(TWO.jacobian(q))[:2].T @ np.asarray(dist.f(t))   # the paper's J: x, y
     lhs = M @ np.asarray(qdd) + 1.2 * Cqd + 1.2 * G + JTf
     assert np.allclose(lhs, tau, rtol=1e-11, atol=1e-11)
     assert np.allclose(w, -0.2 * Cqd - 0.2 * G - JTf, rtol=1e-12, atol=1e-12)
 
 
+@needs_pinocchio
 def test_accel_without_disturbance_has_zero_w():
     qdd, w = TrueArm(CHAIN3, None).accel(0.0, (0.1, 0.2, 0.3), (0.5, -0.5, 1.0), (1.0, 2.0, 3.0))
     assert w == (0.0, 0.0, 0.0)
@@ -81,12 +88,12 @@ def test_accel_without_disturbance_has_zero_w():
 
 def energy(model, q, qd):
     M = model.terms(q, qd)[0]
-    return 0.5 * float(np.dot(qd, matvec(M, qd))), model.potential(q)
+    return 0.5 * float(np.dot(qd, np.asarray(M) @ np.asarray(qd))), model.potential(q)
 
 
 @pytest.mark.parametrize(("model", "q0", "qd0"), [
     (TWO, (0.3, -0.4), (2.0, -1.5)),
-    (CHAIN3, (0.3, -0.4, 0.5), (1.5, -1.0, 2.0)),
+    pytest.param(CHAIN3, (0.3, -0.4, 0.5), (1.5, -1.0, 2.0), marks=needs_pinocchio),
 ], ids=["two_link", "chain3"])
 def test_unforced_undisturbed_arm_conserves_energy_to_1e_6_over_5_s(model, q0, qd0):
     """E = 1/2 qd^T M qd + P(q) stays within 1e-6 of the initial kinetic energy (RK4, h = 1 ms)."""

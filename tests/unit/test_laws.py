@@ -11,8 +11,8 @@ from etc_cosim.core.laws import LawGains, phi, sig, trigger
 from etc_cosim.shell import wiring
 
 SC = config.load()
-GP = wiring.position_gains(SC)     # k1..k4
-GV = wiring.velocity_gains(SC)     # k5..k8
+GP = wiring.joint_laws(SC)[0].p     # k1..k4 (every joint has the same)
+GV = wiring.joint_laws(SC)[0].nu    # k5..k8
 gains = st.sampled_from([GP, GV])
 
 FAST = settings(max_examples=200, deadline=None)

@@ -22,6 +22,14 @@ def test_the_tree_keeps_its_rings():
     assert layering.violations(ROOT) == []
 
 
+def test_only_the_pinocchio_arm_reaches_pinocchio():
+    internal, external = layering.graph(ROOT)
+    assert layering.ring_of("etc_cosim.core.pinocchio_arm") == "pinocchio"
+    assert [m for m in external if "pinocchio" in external[m]] == ["etc_cosim.core.pinocchio_arm"]
+    importers = sorted(m for m, deps in internal.items() if "etc_cosim.core.pinocchio_arm" in deps)
+    assert importers and all(layering.ring_of(m) == "shell" for m in importers), importers
+
+
 def test_every_installed_folder_is_read():
     mods = layering.modules(ROOT)
     assert {"etc_cosim.core.arm", "etc_cosim.plant.node", "etc_cosim.observer.fxo",
@@ -50,6 +58,13 @@ PLANTED = [  # (file, line added, a word the violation must name)
     ("common/wire/endpoint.py", "from etc_cosim.shell import options", "etc_cosim.shell.options"),
     ("common/outputs/report.py", "from etc_cosim.plant import node", "etc_cosim.plant.node"),
     ("common/core/arm.py", "from etc_cosim.plant import sensor", "import cycle"),
+    # Pinocchio: only etc_cosim.core.pinocchio_arm may reach it, and only the shell import that
+    ("plant/dynamics.py", "import pinocchio", "reaches pinocchio"),
+    ("common/core/laws.py", "import pinocchio as pin", "reaches pinocchio"),
+    ("plant/actuator.py", "from etc_cosim.core import pinocchio_arm", "(pinocchio)"),
+    ("plant/node.py", "from etc_cosim.core.pinocchio_arm import PinocchioArm", "pinocchio_arm"),
+    ("common/outputs/monitor.py", "import etc_cosim.core.pinocchio_arm", "pinocchio_arm"),
+    ("common/core/pinocchio_arm.py", "import zenoh", "zenoh"),
 ]
 
 

@@ -22,6 +22,17 @@ CLAIMS: dict[str, dict[str, Any]] = {
 }
 
 
+# Other arms: controlled joints, and what they keep of the paper (the laws, gains, observer).
+ARMS: dict[str, tuple[str, ...]] = {
+    "panda.toml": tuple(f"panda_joint{i}" for i in range(1, 8)),
+    "ur5.toml": ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
+                 "wrist_2_joint", "wrist_3_joint"),
+    "chain3.toml": ("joint1", "joint2", "joint3"),
+}
+KEPT = ("observer", "control", "run.period_s", "run.duration_s", "trigger.etc",
+        "disturbance.c_ratio", "disturbance.g_ratio", "disturbance.force")
+
+
 def _flat(s: config.Scenario) -> dict[str, Any]:
     return {f"{section}.{key}": value
             for section, table in s.to_dict().items() for key, value in table.items()}
@@ -41,11 +52,29 @@ def test_the_scenario_directory_is_found_and_populated():
 def test_every_scenario_loads(path):
     s = config.load(path)
     assert isinstance(s, config.Scenario)
-    assert s.arm.n_joints == len(s.initial.q)
+    assert s.n_joints == len(s.initial.q)
 
 
 def test_every_scenario_file_has_a_stated_claim():
-    assert sorted(p.name for p in FILES) == sorted(CLAIMS)
+    assert sorted(p.name for p in FILES) == sorted([*CLAIMS, *ARMS])
+
+
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_an_arm_scenario_keeps_the_papers_laws_gains_observer_and_disturbance(name):
+    paper, arm = _flat(config.load(SCENARIOS / "paper.toml")), _flat(config.load(SCENARIOS / name))
+    kept = [k for k in paper if any(k == p or k.startswith(p + ".") for p in KEPT)]
+    assert len(kept) > 15
+    assert {k: arm[k] for k in kept} == {k: paper[k] for k in kept}
+
+
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_an_arm_scenario_builds_its_arm_with_the_named_joints(name):
+    pytest.importorskip("etc_cosim.core.pinocchio_arm")
+    from etc_cosim.shell import wiring
+
+    sc = config.load(SCENARIOS / name)
+    assert wiring.arm_model(sc).joint_names == ARMS[name]
+    assert sc.n_joints == len(ARMS[name])
 
 
 def test_paper_toml_is_the_builtin_default():
