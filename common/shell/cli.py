@@ -245,7 +245,10 @@ def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "plot":
         return _plot(args)
     sc = _load(args)
-    if args.command == "run":
+    from etc_cosim.shell import wiring
+
+    wiring.arm_model(sc)   # a URDF that is missing or does not parse is refused here, before any
+    if args.command == "run":   # process starts
         return _run(args, sc)
     return _role(args, sc)
 
