@@ -8,16 +8,23 @@ per value would cost as much as a lockstep tick). Entity paths:
     events/{etm_p, etm_nu}/<j>                              one row per event: the inter-event time
     links/<link>/{sent, baseline}                            cumulative messages, per sample
     links/<link>/bytes_per_s                                 payload bytes per second of sim time
-    arm/{links, joints, tip_path, desired_tip}               forward kinematics, animated
+    arm/{links, joints, tip_path, desired_tip}               a planar arm in 2-D, animated
+    robot/<urdf>/...                                         a URDF arm in 3-D (Rerun's loader)
+    robot/joints/<joint name>                                its joint transforms, one per sample
+    robot/{tool, desired_tool}                               the tool frame and where x_d puts it
+    robot/{tool_path, desired_path}                          both as lines, redrawn each batch
 """
 
 from __future__ import annotations
 
+import os
 from collections import defaultdict
+from collections.abc import Callable
 
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
+import rerun.urdf as rru
 
 from etc_cosim.core.arm import Vec, planar_points
 from etc_cosim.protocol import (
@@ -52,7 +59,135 @@ def open_recording(run_id: str, save: str | None, connect: str | None, spawn: bo
     return rec
 
 
-def blueprint(n: int) -> rrb.Blueprint:
+Point3 = tuple[float, float, float]
+
+
+class PlanarView:
+    """A planar arm in 2-D from its link lengths: links, joints, the tip and its desired place."""
+
+    def __init__(self, links: Vec):
+        self.links = links
+        self._rows: list[tuple[int, list[tuple[float, float]]]] = []
+        self._desired: list[tuple[int, tuple[float, float]]] = []
+
+    def view(self) -> rrb.View:
+        return rrb.Spatial2DView(name="arm", origin="/arm")
+
+    def pose(self, k: int, q: Vec) -> None:
+        self._rows.append((k, planar_points(self.links, q)))
+
+    def desired(self, k: int, x_d: Vec) -> None:
+        self._desired.append((k, planar_points(self.links, x_d)[-1]))
+
+    def flush(self, rec: rr.RecordingStream, index: Callable[[np.ndarray], list]) -> None:
+        rows, self._rows = self._rows, []
+        desired, self._desired = self._desired, []
+        if desired:
+            rr.send_columns("arm/desired_tip", indexes=index(np.array([d[0] for d in desired])),
+                            columns=rr.Points2D.columns(positions=[d[1] for d in desired]),
+                            recording=rec)
+        if not rows:
+            return
+        idx = index(np.array([r[0] for r in rows]))
+        rr.send_columns("arm/links", indexes=idx,
+                        columns=rr.LineStrips2D.columns(strips=[[r[1]] for r in rows])
+                        .partition([1] * len(rows)), recording=rec)
+        rr.send_columns("arm/joints", indexes=idx,
+                        columns=rr.Points2D.columns(positions=[p for r in rows for p in r[1]])
+                        .partition([len(r[1]) for r in rows]), recording=rec)
+        rr.send_columns("arm/tip_path", indexes=idx,
+                        columns=rr.Points2D.columns(positions=[r[1][-1] for r in rows]),
+                        recording=rec)
+
+
+class RobotView:
+    """A URDF arm in 3-D: the URDF logged once by Rerun's loader, then one transform per joint
+    per sample (`UrdfJoint.compute_transform_columns`), the tool frame and its desired place
+    per sample, and both paths as lines.
+
+    Parameters
+    ----------
+    urdf
+        The URDF file; `package://` meshes resolve in `package_dirs` (ROS_PACKAGE_PATH).
+    joints
+        The controlled joints, in the order of q; the others stay at the URDF's zero.
+    tool
+        Forward kinematics of the tool frame: q -> its position in the URDF's world.
+    """
+
+    PATH_EVERY = 10    # samples between two points of the drawn paths
+
+    def __init__(self, rec: rr.RecordingStream, urdf: str, joints: tuple[str, ...],
+                 tool: Callable[[Vec], Point3], package_dirs: tuple[str, ...] = ()):
+        if package_dirs:
+            old = os.environ.get("ROS_PACKAGE_PATH")
+            os.environ["ROS_PACKAGE_PATH"] = os.pathsep.join([*package_dirs, *([old] if old
+                                                                               else [])])
+        rec.log_file_from_path(urdf, entity_path_prefix="robot", static=True)
+        tree = rru.UrdfTree.from_file_path(urdf, entity_path_prefix="robot")
+        found = [tree.get_joint_by_name(name) for name in joints]
+        missing = [name for name, j in zip(joints, found, strict=True) if j is None]
+        if missing:
+            raise ValueError(f"{urdf}: no joint {missing[0]!r} for the 3-D view")
+        self.joints = [j for j in found if j is not None]
+        self.tool = tool
+        self._k: list[int] = []
+        self._q: list[Vec] = []
+        self._tool: list[Point3] = []
+        self._desired: list[tuple[int, Point3]] = []
+        self._path: list[Point3] = []
+        self._desired_path: list[Point3] = []
+        rec.log("robot/tool_path", rr.LineStrips3D([], colors=[255, 160, 0]), static=True)
+        rec.log("robot/desired_path", rr.LineStrips3D([], colors=[120, 120, 255]), static=True)
+
+    def view(self) -> rrb.View:
+        return rrb.Spatial3DView(name="robot", origin="/robot")
+
+    def pose(self, k: int, q: Vec) -> None:
+        self._k.append(k)
+        self._q.append(q)
+        p = self.tool(q)
+        self._tool.append(p)
+        if k % self.PATH_EVERY == 0:
+            self._path.append(p)
+
+    def desired(self, k: int, x_d: Vec) -> None:
+        p = self.tool(x_d)
+        self._desired.append((k, p))
+        if k % self.PATH_EVERY == 0:
+            self._desired_path.append(p)
+
+    def flush(self, rec: rr.RecordingStream, index: Callable[[np.ndarray], list]) -> None:
+        if self._desired:
+            rr.send_columns("robot/desired_tool",
+                            indexes=index(np.array([d[0] for d in self._desired])),
+                            columns=rr.Points3D.columns(positions=[d[1] for d in self._desired]),
+                            recording=rec)
+            self._desired = []
+        if not self._k:
+            return
+        ks = np.array(self._k)
+        idx = index(ks)
+        for j, joint in enumerate(self.joints):
+            rr.send_columns(f"robot/joints/{joint.name}", indexes=idx,
+                            columns=joint.compute_transform_columns([q[j] for q in self._q],
+                                                                    clamp=False),
+                            recording=rec)
+        rr.send_columns("robot/tool", indexes=idx,
+                        columns=rr.Points3D.columns(positions=self._tool), recording=rec)
+        last = index(ks[-1:])
+        for path, points in (("robot/tool_path", self._path),
+                             ("robot/desired_path", self._desired_path)):
+            if len(points) > 1:
+                rr.send_columns(path, indexes=last,
+                                columns=rr.LineStrips3D.columns(strips=[points]), recording=rec)
+        self._k, self._q, self._tool = [], [], []
+
+
+ArmView = PlanarView | RobotView
+
+
+def blueprint(n: int, arm: rrb.View) -> rrb.Blueprint:
     """The paper's figures at a glance: tracking, torques, estimation, events, messages, the arm."""
     def per_joint(name: str, title: str) -> rrb.TimeSeriesView:
         return rrb.TimeSeriesView(name=title, origin="/",
@@ -70,7 +205,7 @@ def blueprint(n: int) -> rrb.Blueprint:
                                             origin="/events"),
                          rrb.TimeSeriesView(name="messages vs periodic (Fig. 10)",
                                             origin="/links")),
-            rrb.Spatial2DView(name="arm", origin="/arm"),
+            arm,
         ),
         collapse_panels=True,
     )
@@ -79,18 +214,16 @@ def blueprint(n: int) -> rrb.Blueprint:
 class Recorder:
     """Columns of one run, flushed to a RecordingStream in batches."""
 
-    def __init__(self, rec: rr.RecordingStream, n: int, period_s: float, links: Vec):
-        self.rec, self.n, self.h, self.links = rec, n, period_s, links
+    def __init__(self, rec: rr.RecordingStream, n: int, period_s: float, arm: ArmView):
+        self.rec, self.n, self.h, self.arm = rec, n, period_s, arm
         self.rows: dict[str, list[tuple[int, float]]] = defaultdict(list)   # path -> (k, value)
         self.counts: dict[str, list[int]] = defaultdict(lambda: [0, 0])     # link -> msgs, bytes
         self._last_event: dict[str, int] = {}
         self._bytes_at_last_rate: dict[str, int] = defaultdict(int)
         self._w: dict[int, Vec] = {}        # w and w_hat of a sample meet whichever comes first
         self._w_hat: dict[int, Vec] = {}
-        self._arm_rows: list[tuple[int, list[tuple[float, float]], tuple[float, float]]] = []
-        self._desired: list[tuple[int, tuple[float, float]]] = []
         self._flushed_k = -1
-        rec.send_blueprint(blueprint(n))
+        rec.send_blueprint(blueprint(n, arm.view()))
         for j in range(n):   # styling, logged once
             for name in ("q", "x_d", "e_p", "e_nu", "tau", "w", "w_hat", "w_err"):
                 rec.log(f"joint/{j + 1}/{name}", rr.SeriesLines(names=f"{name} {j + 1}"),
@@ -116,8 +249,7 @@ class Recorder:
     def measurement(self, m: Measurement) -> None:
         for j in range(self.n):
             self.rows[f"joint/{j + 1}/q"].append((m.k, m.q[j]))
-        points = planar_points(self.links, m.q)
-        self._arm_rows.append((m.k, points, points[-1]))
+        self.arm.pose(m.k, m.q)
         for link in (MEASUREMENT, ESTIMATE, SAMPLE, COMMAND):
             self.rows[f"links/{link}/sent"].append((m.k, float(self.counts[link][0])))
             self.rows[f"links/{link}/baseline"].append(
@@ -153,7 +285,7 @@ class Recorder:
         for j in range(self.n):
             for name in ("x_d", "e_p", "e_nu", "w", "tau"):
                 self.rows[f"joint/{j + 1}/{name}"].append((t.k, getattr(t, name)[j]))
-        self._desired.append((t.k, planar_points(self.links, t.x_d)[-1]))
+        self.arm.desired(t.k, t.x_d)
         w_hat = self._w_hat.pop(t.k, None)
         if w_hat is None:
             self._w[t.k] = t.w
@@ -173,28 +305,7 @@ class Recorder:
             rr.send_columns(path, indexes=self._index(ks),
                             columns=rr.Scalars.columns(scalars=vals), recording=self.rec)
             rows.clear()
-        self._flush_arm()
-
-    def _flush_arm(self) -> None:
-        rows, self._arm_rows = self._arm_rows, []
-        desired, self._desired = self._desired, []
-        if desired:
-            ks = np.array([d[0] for d in desired])
-            rr.send_columns("arm/desired_tip", indexes=self._index(ks),
-                            columns=rr.Points2D.columns(positions=[d[1] for d in desired]),
-                            recording=self.rec)
-        if not rows:
-            return
-        ks = np.array([r[0] for r in rows])
-        rr.send_columns("arm/links", indexes=self._index(ks),
-                        columns=rr.LineStrips2D.columns(strips=[[r[1]] for r in rows])
-                        .partition([1] * len(rows)), recording=self.rec)
-        rr.send_columns("arm/joints", indexes=self._index(ks),
-                        columns=rr.Points2D.columns(positions=[p for r in rows for p in r[1]])
-                        .partition([len(r[1]) for r in rows]), recording=self.rec)
-        rr.send_columns("arm/tip_path", indexes=self._index(ks),
-                        columns=rr.Points2D.columns(positions=[r[2] for r in rows]),
-                        recording=self.rec)
+        self.arm.flush(self.rec, self._index)
 
     def _index(self, ks: np.ndarray) -> list[rr.TimeColumn]:
         return [rr.TimeColumn(SIM_TIME, duration=ks * self.h),

@@ -12,6 +12,7 @@ from typing import Any
 
 from etc_cosim.config import Scenario
 from etc_cosim.protocol import LINKS, MONITOR
+from etc_cosim.shell import wiring
 from etc_cosim.shell.options import Options
 from etc_cosim.shell.roles import Stop, pin
 from etc_cosim.wire.keys import Keys
@@ -28,7 +29,7 @@ def serve_monitor(sc: Scenario, net: NetConfig, opts: Options, sink: dict[str, A
     n = sc.n_joints
     keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
     rec = monitor.open_recording(sc.run.run_id, **sink)
-    recorder = monitor.Recorder(rec, n, sc.run.period_s, sc.arm.l)
+    recorder = monitor.Recorder(rec, n, sc.run.period_s, _arm_view(sc, rec, monitor))
     final: dict[str, Any] | None = None
     with open_session(net) as session:
         fabric = stop.fabric = Fabric(session, keys, MONITOR)
@@ -65,6 +66,15 @@ def serve_monitor(sc: Scenario, net: NetConfig, opts: Options, sink: dict[str, A
     rec.flush()
     print(monitor_counts(recorder.counts, final), flush=True)
     return 0 if final is None or _counts_agree(recorder.counts, final) else 4
+
+
+def _arm_view(sc: Scenario, rec: Any, monitor: Any) -> Any:
+    """A planar arm in 2-D; a URDF arm in 3-D from its URDF file."""
+    if sc.arm.planar:
+        return monitor.PlanarView(sc.arm.l)
+    model = wiring.arm_model(sc)
+    return monitor.RobotView(rec, wiring.urdf_path(sc), model.joint_names, model.tip,
+                             wiring.package_dirs(sc))
 
 
 def _counts_agree(counts: dict[str, list[int]], final: dict[str, Any]) -> bool:

@@ -65,10 +65,19 @@ def arm_report(sc: Scenario, model: ArmModel) -> dict[str, Any]:
             "tool_frame": getattr(model, "tool_frame", "")}
 
 
-def urdf_path(sc: Scenario) -> str | None:
-    """The URDF file a urdf scenario's arm comes from (for the 3-D view), else None."""
+def package_dirs(sc: Scenario) -> tuple[str, ...]:
+    """Where a URDF's package:// files resolve: arm.package_dirs, and a named robot's share."""
+    if sc.arm.robot:
+        from etc_cosim.core import pinocchio_arm as pa
+
+        return (*sc.arm.package_dirs, str(pa.share_dir()))
+    return sc.arm.package_dirs
+
+
+def urdf_path(sc: Scenario) -> str:
+    """The URDF file a urdf scenario's arm comes from (for the 3-D view)."""
     if sc.arm.model != "urdf":
-        return None
+        raise ValueError(f"arm.model = {sc.arm.model!r} has no URDF")
     if sc.arm.urdf:
         return sc.arm.urdf
     from etc_cosim.core import pinocchio_arm as pa
