@@ -28,11 +28,12 @@ class TrueArm:
             Cqd, G, w = last[3], last[4], last[5]
         else:
             model, dist = self.model, self.disturbance
-            Cqd, G = model.bias(q, qd)
             if dist is None:
+                Cqd, G = model.bias(q, qd)
                 w = (0.0,) * len(q)
             else:
-                w = dist.w(Cqd, G, model.tool_torques(q, dist.wrench(t), dist.local))
+                Cqd, G, JtW = model.loads(q, qd, dist.wrench(t), dist.local)
+                w = dist.w(Cqd, G, JtW)
             self._last = (t, q, qd, Cqd, G, w)
         rhs = tuple([ta - c - g + wi for ta, c, g, wi in zip(tau, Cqd, G, w, strict=True)])
         return self.model.solve(q, rhs), w  # (3)

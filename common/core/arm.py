@@ -51,6 +51,10 @@ class ArmModel(Protocol):
         """Return (C(q, qd) qd, G(q))."""
         ...
 
+    def loads(self, q: Vec, qd: Vec, wrench: Vec, local: bool) -> tuple[Vec, Vec, Vec]:
+        """Return (C(q, qd) qd, G(q), J(q)^T wrench): `bias` and `tool_torques` at once."""
+        ...
+
     def solve(self, q: Vec, b: Vec) -> Vec:
         """Return M(q)^-1 b."""
         ...
@@ -122,6 +126,10 @@ class TwoLinkArm:
         g12 = self._g2 * math.cos(q1 + q2)
         return (-h * (2.0 * qd1 * qd2 + qd2 * qd2), h * qd1 * qd1), (self._g1 * math.cos(q1) + g12,
                                                                      g12)
+
+    def loads(self, q: Vec, qd: Vec, wrench: Vec, local: bool) -> tuple[Vec, Vec, Vec]:
+        Cqd, G = self.bias(q, qd)
+        return Cqd, G, self.tool_torques(q, wrench, local)
 
     def solve(self, q: Vec, b: Vec) -> Vec:
         c2 = math.cos(q[1])

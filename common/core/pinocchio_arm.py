@@ -139,6 +139,13 @@ class PinocchioArm:
         G = pin.computeGeneralizedGravity(self.model, self.data, qa)
         return tuple((nle - G).tolist()), tuple(G.tolist())
 
+    def loads(self, q: Vec, qd: Vec, wrench: Vec, local: bool) -> tuple[Vec, Vec, Vec]:
+        qa = self._config(q)
+        nle = pin.nonLinearEffects(self.model, self.data, qa, np.array(qd, dtype=float))
+        G = pin.computeGeneralizedGravity(self.model, self.data, qa)
+        JtW = np.array(wrench, dtype=float) @ self._jacobian(q, local)
+        return tuple((nle - G).tolist()), tuple(G.tolist()), tuple(JtW.tolist())
+
     def solve(self, q: Vec, b: Vec) -> Vec:
         if q is not self._factored:   # only solve() writes the factors, so they are q's
             pin.crba(self.model, self.data, self._config(q))

@@ -272,7 +272,7 @@ def test_tool_torques_are_j_transpose_times_the_wrench(case, wrench, local):
 @given(st.one_of(paper_model_and_state(), chain_and_state()),
        st.lists(st.floats(-50, 50), min_size=4, max_size=4))
 def test_bias_solve_and_inverse_agree_with_the_terms(case, a):
-    """bias = (C qd, G); solve = M^-1 b; inverse = M a + C qd + G, for every model."""
+    """bias = (C qd, G); solve = M^-1 b; inverse = M a + C qd + G; loads = bias and J^T W."""
     model, q, qd = case
     a = tuple(a[: model.n])
     M, Cqd, G = (arr(x) for x in model.terms(q, qd))
@@ -280,6 +280,9 @@ def test_bias_solve_and_inverse_agree_with_the_terms(case, a):
     assert np.allclose(bC, Cqd, rtol=1e-12, atol=1e-12) and np.allclose(bG, G, rtol=1e-12,
                                                                        atol=1e-12)
     assert np.allclose(M @ arr(model.solve(q, a)), a, rtol=1e-10, atol=1e-10)
+    W = (*a[:2], 0.5, -0.3, 0.2, 0.1)
+    for local in (False, True):
+        assert model.loads(q, qd, W, local) == (bC, bG, model.tool_torques(q, W, local))
     assert np.allclose(model.inverse(q, qd, a), M @ arr(a) + Cqd + G, rtol=1e-12, atol=1e-10)
 
 
