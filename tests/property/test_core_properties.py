@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from etc_cosim import config
-from etc_cosim.core.laws import JointLaws, phi, trigger
+from etc_cosim.core.laws import JointLaws, LawGains, phi, trigger
 from etc_cosim.core.trajectory import SumOfSines
 from etc_cosim.plant.sensor import Sensor
 from etc_cosim.shell import wiring
@@ -201,3 +201,26 @@ def test_scenario_events_follow_the_trigger_rule_with_the_default_rho(first_2_s)
             assert tr["etm_nu"][k, j] == want_nu, (k, j)
             if want_nu:
                 held_nu = phi(env, GV)
+
+
+@settings(max_examples=30, deadline=None)
+@given(trajectory_and_motion(), st.floats(0.2, 5.0), st.floats(0.01, 0.9))
+def test_each_joint_triggers_on_its_own_gains_and_rho(case, scale, r):
+    """A sensor with different laws per joint fires, joint by joint, as a sensor whose every
+    joint has that joint's law: the triggers are per joint ("distributed")."""
+    traj, motion = case
+    other = JointLaws(LawGains(GP.k_a * scale, GP.k_b, GP.k_lin * scale, GP.k_0, GP.a, GP.b),
+                      LawGains(GV.k_a, GV.k_b * scale, GV.k_lin, GV.k_0, GV.a, GV.b), r, r)
+    first = JointLaws(GP, GV, 0.1, 0.1)
+    mixed = drive_laws(Sensor(traj, (first, other), True), motion, 400)
+    firsts = drive_laws(Sensor(traj, (first, first), True), motion, 400)
+    others = drive_laws(Sensor(traj, (other, other), True), motion, 400)
+    assert (mixed[:, 0] == firsts[:, 0]).all() and (mixed[:, 1] == others[:, 1]).all()
+
+
+def drive_laws(sensor, motion, samples):
+    out = np.zeros((samples, 2, 2), dtype=bool)
+    for k in range(samples):
+        q, qd, _ = motion.at(k * H)
+        out[k] = sensor.check(k * H, q, qd)[0]
+    return out

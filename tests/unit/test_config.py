@@ -331,3 +331,51 @@ def test_load_does_not_share_state_between_calls(tmp_path):
     config.load(path, ["run.duration_s=3"])
     assert config.load(path).run.duration_s == 10.0
     assert config.load().run.duration_s == 40.0
+
+
+# -- per-joint gains, and the settings of other arms -----------------------------------------
+
+def test_every_gain_and_rho_takes_a_number_or_one_value_per_joint():
+    s = config.load(None, ["control.k1=2", "control.k5=[0.001, 0.002]", "trigger.rho_p=0.2",
+                           "trigger.rho_nu=[0.3, 0.5]"])
+    assert s.control.k1 == 2.0 and s.control.k5 == (0.001, 0.002)
+    assert s.trigger.rho_p == 0.2 and s.trigger.rho_nu == (0.3, 0.5)
+    assert config.per_joint(s.control.k1, 2) == (2.0, 2.0)
+    assert config.per_joint(s.control.k5, 2) == (0.001, 0.002)
+
+
+@pytest.mark.parametrize(("override", "field", "value"), [
+    ("control.k3=[0.025, 0.025, 0.025]", "control.k3", "0.025, 0.025, 0.025"),
+    ("control.k8=[1e-9]", "control.k8", "1e-09"),
+    ("trigger.rho_nu=[0.1, 0.2, 0.3]", "trigger.rho_nu", "0.1, 0.2, 0.3"),
+    ("control.k2=[2.5, -1.0]", "control.k2", "-1.0"),
+    ("trigger.rho_p=1.5", "trigger.rho_p", "1.5"),
+    ('control.k1=[1.0, "x"]', "control.k1[1]", "'x'"),
+])
+def test_a_gain_list_of_the_wrong_length_or_value_names_the_field_and_value(override, field,
+                                                                            value):
+    _assert_names(_error([override]), field, value)
+
+
+def test_a_urdf_arm_takes_its_joint_count_from_initial_q_or_arm_joints():
+    s = config.load(None, ["arm.model=urdf", "arm.robot=ur5", "initial.q=[0.0, 0.0, 0.0]",
+                           "initial.qd=[0.0, 0.0, 0.0]", "trajectory.offset=[0.0, 0.0, 0.0]",
+                           "trajectory.amplitude=[[0.1], [0.1], [0.1]]",
+                           "trajectory.omega=[[1.0], [1.0], [1.0]]",
+                           "trajectory.phase=[[0.0], [0.0], [0.0]]", "trigger.rho_p=0.1",
+                           "trigger.rho_nu=0.1"])
+    assert s.n_joints == 3
+    msg = _error(["arm.model=urdf", "arm.robot=ur5", 'arm.joints=["elbow_joint"]'])
+    _assert_names(msg, "initial.q", "0.1, 0.1")
+
+
+@pytest.mark.parametrize(("overrides", "field", "value"), [
+    (["arm.model=urdf"], "arm.urdf", "''"),
+    (["arm.model=urdf", "arm.robot=panda", "arm.urdf=x.urdf"], "arm.urdf", "x.urdf"),
+    (["arm.robot=panda"], "arm.robot", "panda"),
+    (["arm.tool_frame=hand"], "arm.tool_frame", "hand"),
+    (["disturbance.force_axes=[[1.0, 0.0], [0.0, 1.0]]"], "disturbance.force_axes", "1.0, 0.0"),
+    (["disturbance.axes=body"], "disturbance.axes", "body"),
+])
+def test_arm_and_wrench_settings_are_checked_by_name(overrides, field, value):
+    _assert_names(_error(overrides), field, value)

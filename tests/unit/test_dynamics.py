@@ -197,3 +197,38 @@ def test_substeps_equal_repeated_single_steps_exactly():
     qa, qda = arm.step(0.3, (0.2, 0.4), (0.5, -1.0), tau, H / 2, 1)
     qb, qdb = arm.step(0.3 + H / 2, qa, qda, tau, H / 2, 1)
     assert (q2, qd2) == (qb, qdb)
+
+
+# --- the wrench of (4) at the tool frame ----------------------------------------------------
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(0.0, 100.0), st.lists(st.floats(-3, 3), min_size=12, max_size=12))
+def test_the_wrench_is_f1_and_f2_along_their_force_and_torque_axes(t, axes):
+    fa = (tuple(axes[0:3]), tuple(axes[3:6]))
+    ta = (tuple(axes[6:9]), tuple(axes[9:12]))
+    dist = Disturbance(0.2, 0.2, "products", (0.5, 0.8), 1.5, fa, ta)
+    f1, f2 = dist.f(t)
+    want = [f1 * a + f2 * b for a, b in zip(fa[0] + ta[0], fa[1] + ta[1], strict=True)]
+    assert dist.wrench(t) == pytest.approx(want, rel=1e-14, abs=1e-14)
+
+
+def test_the_scenario_builds_the_wrench_it_states():
+    sc = config.load(None, ["disturbance.force_axes=[[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]",
+                            "disturbance.torque_axes=[[0.0, 0.0, 0.0], [0.0, 0.0, 0.5]]",
+                            "disturbance.axes=local"])
+    dist = wiring.disturbance(sc)
+    assert dist.local
+    f1, f2 = dist.f(2.0)
+    assert dist.wrench(2.0) == (f2, 0.0, f1, 0.0, 0.0, 0.5 * f2)
+    assert not wiring.disturbance(SC).local
+    assert wiring.disturbance(config.load(None, ["disturbance.enabled=false"])) is None
+
+
+def test_a_torque_about_z_on_the_planar_arm_acts_on_every_joint():
+    """(4) with a pure torque t_z at the tip: J^T (0; t_z) = t_z on both joints."""
+    dist = Disturbance(0.0, 0.0, "products", (0.5, 0.8), 1.0, ((0.0,) * 3, (0.0,) * 3),
+                       ((0.0, 0.0, 1.0), (0.0, 0.0, 0.0)))
+    q, qd, t = (0.4, -0.3), (0.2, 0.1), 1.7
+    _, w = TrueArm(TWO, dist).accel(t, q, qd, (0.0, 0.0))
+    f1, _ = dist.f(t)
+    assert w == pytest.approx((-f1, -f1), rel=1e-14)

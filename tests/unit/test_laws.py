@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from etc_cosim import config
-from etc_cosim.core.laws import LawGains, phi, sig, trigger
+from etc_cosim.core.laws import LawGains, phi, phi_and_trigger, sig, sig2, trigger
 from etc_cosim.shell import wiring
 
 SC = config.load()
@@ -144,3 +144,32 @@ def test_trigger_after_a_jump_from_a_held_zero_is_1_minus_rho_times_the_state_pa
     y = trigger(phi(e, g), e, r, g)
     assert y == pytest.approx((1.0 - r) * (abs(phi(e, g)) - g.k_0),
                               rel=1e-9, abs=1e-12 * abs(phi(e, g)))
+
+
+# --- one evaluation for the law and its trigger; per-joint gains ------------------------------
+
+@FAST
+@given(error, st.floats(-1e3, 1e3), rho, gains)
+def test_phi_and_trigger_equals_phi_and_trigger_of_phi_minus_held_to_the_bit(e, held, r, g):
+    p, y = phi_and_trigger(e, held, r, g)
+    assert p == phi(e, g)
+    assert y == trigger(phi(e, g) - held, e, r, g)
+
+
+@FAST
+@given(error, exponent, exponent)
+def test_sig2_is_both_sigs(v, a, b):
+    assert sig2(v, a, b) == (sig(a, v), sig(b, v))
+
+
+def test_joint_laws_take_each_joints_own_gains_and_rho():
+    sc = config.load(None, ["control.k1=[1.0, 3.0]", "control.k6=[0.025, 0.05]",
+                            "control.k4=2e-7", "trigger.rho_p=[0.1, 0.2]", "trigger.rho_nu=0.3"])
+    laws = wiring.joint_laws(sc)
+    assert len(laws) == 2
+    assert (laws[0].p.k_a, laws[1].p.k_a) == (1.0, 3.0)
+    assert (laws[0].nu.k_b, laws[1].nu.k_b) == (0.025, 0.05)
+    assert laws[0].p.k_0 == laws[1].p.k_0 == 2e-7
+    assert (laws[0].rho_p, laws[1].rho_p) == (0.1, 0.2)
+    assert laws[0].rho_nu == laws[1].rho_nu == 0.3
+    assert laws[1].p.k_b == GP.k_b and laws[1].nu.k_a == GV.k_a   # the rest: the paper's
