@@ -66,7 +66,10 @@ def _panda_over_zenoh_equals_memory(tmp_path: Path, duration_s: float) -> None:
     assert rep["scenario"]["transport"] == "zenoh"
     assert_bitwise_equal(mem.trace, trace)
     assert counters(rep) == counters(mem.report)
-    assert rep["arm"] == mem.report["arm"]
+    assert rep["arm"] == mem.report["arm"] == {
+        "model": "urdf", "robot": "panda", "urdf": None, "tool_frame": "panda_hand_tcp",
+        "joints": [f"panda_joint{i}" for i in range(1, 8)],
+        "locked": ["panda_finger_joint1", "panda_finger_joint2"]}
     # the wire scales per joint: 7 joints on the gated links, every one counted
     for link in ("sample", "command"):
         per = rep["links"][link]["per_joint"]
