@@ -124,7 +124,7 @@ class PinocchioArm:
         return qa
 
     def mass(self, q: Vec) -> np.ndarray:
-        """M(q), symmetric (some Pinocchio releases fill only CRBA's upper triangle)."""
+        """M(q), symmetric (CRBA computes the upper triangle; 4.1's binding returns it whole)."""
         self._factored = None   # data.M changes; the factors are then recomputed too
         Mu = pin.crba(self.model, self.data, self._config(q))
         return np.triu(Mu) + np.triu(Mu, 1).T
