@@ -96,28 +96,23 @@ class PinocchioArm:
         self.locked = locked      # the joints of the URDF held at 0
         self._fid = model.getFrameId(tool_frame)
         # continuous joints: Pinocchio's configuration holds (cos q, sin q), 2 entries for 1 dof
-        self._circle = [(model.joints[j].idx_q, model.joints[j].idx_v)
-                        for j in range(1, model.njoints) if model.joints[j].nq == 2]
+        self._joints = [(jm.idx_q, jm.idx_v, jm.nq == 2) for jm in list(model.joints)[1:]]
+        self._circle = model.nq != model.nv
         self._qt: Vec | None = None
         self._qa = pin.neutral(model)
         self._factored: Vec | None = None      # the q whose M's Cholesky factors data holds
-        self._zero = np.zeros(self.n)
 
     def _config(self, q: Vec) -> np.ndarray:
         """Pinocchio's configuration vector for q (the last one is kept: callers repeat q)."""
         if q is self._qt:
             return self._qa
         if self._circle:
-            qa = pin.neutral(self.model)
-            qa[:] = 0.0
-            done = set()
-            for iq, iv in self._circle:
-                qa[iq], qa[iq + 1] = math.cos(q[iv]), math.sin(q[iv])
-                done.add(iv)
-            for j in range(1, self.model.njoints):
-                jm = self.model.joints[j]
-                if jm.idx_v not in done:
-                    qa[jm.idx_q] = q[jm.idx_v]
+            qa = np.empty(self.model.nq)
+            for iq, iv, circle in self._joints:
+                if circle:
+                    qa[iq], qa[iq + 1] = math.cos(q[iv]), math.sin(q[iv])
+                else:
+                    qa[iq] = q[iv]
         else:
             qa = np.array(q, dtype=float)
         self._qt, self._qa = q, qa
