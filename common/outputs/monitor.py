@@ -113,12 +113,14 @@ class RobotView:
         The controlled joints, in the order of q; the others stay at the URDF's zero.
     tool
         Forward kinematics of the tool frame: q -> its position in the URDF's world.
+    home
+        A posture to frame the camera on (the initial one).
     """
 
     PATH_EVERY = 10    # samples between two points of the drawn paths
 
     def __init__(self, rec: rr.RecordingStream, urdf: str, joints: tuple[str, ...],
-                 tool: Callable[[Vec], Point3], package_dirs: tuple[str, ...] = ()):
+                 tool: Callable[[Vec], Point3], home: Vec, package_dirs: tuple[str, ...] = ()):
         if package_dirs:
             old = os.environ.get("ROS_PACKAGE_PATH")
             os.environ["ROS_PACKAGE_PATH"] = os.pathsep.join([*package_dirs, *([old] if old
@@ -130,18 +132,35 @@ class RobotView:
         if missing:
             raise ValueError(f"{urdf}: no joint {missing[0]!r} for the 3-D view")
         self.joints = [j for j in found if j is not None]
+        self.name = tree.name
         self.tool = tool
+        self.reach = max(0.3, float(np.linalg.norm(tool(home))))   # for the camera
         self._k: list[int] = []
         self._q: list[Vec] = []
         self._tool: list[Point3] = []
         self._desired: list[tuple[int, Point3]] = []
         self._path: list[Point3] = []
         self._desired_path: list[Point3] = []
-        rec.log("robot/tool_path", rr.LineStrips3D([], colors=[255, 160, 0]), static=True)
-        rec.log("robot/desired_path", rr.LineStrips3D([], colors=[120, 120, 255]), static=True)
+        # the tool's positions are in the URDF's world, its root link's frame; styling only
+        # (static data of a component would hide its temporal rows)
+        root = tree.root_link().name
+        for path in ("robot/tool_path", "robot/desired_path", "robot/tool", "robot/desired_tool"):
+            rec.log(path, rr.CoordinateFrame(root), static=True)
+        rec.log("robot/tool_path", rr.LineStrips3D.from_fields(colors=[255, 160, 0]),
+                static=True)
+        rec.log("robot/desired_path", rr.LineStrips3D.from_fields(colors=[120, 120, 255]),
+                static=True)
+        rec.log("robot/tool", rr.Points3D.from_fields(colors=[255, 160, 0], radii=0.01),
+                static=True)
+        rec.log("robot/desired_tool", rr.Points3D.from_fields(colors=[120, 120, 255],
+                                                              radii=0.01), static=True)
 
     def view(self) -> rrb.View:
-        return rrb.Spatial3DView(name="robot", origin="/robot")
+        hidden = {f"/robot/{self.name}/collision_geometries": rrb.EntityBehavior(visible=False)}
+        r = self.reach
+        eye = rrb.EyeControls3D(position=(2.2 * r, -2.2 * r, 1.6 * r), look_target=(0, 0, 0.5 * r),
+                                eye_up=(0, 0, 1))
+        return rrb.Spatial3DView(name="robot", origin="/robot", overrides=hidden, eye_controls=eye)
 
     def pose(self, k: int, q: Vec) -> None:
         self._k.append(k)

@@ -74,7 +74,7 @@ def _arm_view(sc: Scenario, rec: Any, monitor: Any) -> Any:
         return monitor.PlanarView(sc.arm.l)
     model = wiring.arm_model(sc)
     return monitor.RobotView(rec, wiring.urdf_path(sc), model.joint_names, model.tip,
-                             wiring.package_dirs(sc))
+                             sc.initial.q, wiring.package_dirs(sc))
 
 
 def _counts_agree(counts: dict[str, list[int]], final: dict[str, Any]) -> bool:
