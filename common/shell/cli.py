@@ -247,8 +247,10 @@ def _dispatch(args: argparse.Namespace) -> int:
     sc = _load(args)
     from etc_cosim.shell import wiring
 
-    wiring.arm_model(sc)   # a URDF that is missing or does not parse is refused here, before any
-    if args.command == "run":   # process starts
+    # a URDF that is missing or does not parse, or a tool frame that does not exist, is refused
+    # here, before any process starts
+    wiring.arm_model(sc)
+    if args.command == "run":
         return _run(args, sc)
     return _role(args, sc)
 
