@@ -33,6 +33,7 @@ class Disturbance:
         self._a1 = (*force_axes[0], *torque_axes[0])
         self._a2 = (*force_axes[1], *torque_axes[1])
         self.local = local   # the wrench in the tool frame's axes, not world-aligned ones
+        self._last: tuple[float, Vec] | None = None   # RK4's middle stages share their t
 
     def f(self, t: float) -> tuple[float, float]:
         """The paper's two force components f1(t), f2(t) [N]."""
@@ -46,10 +47,14 @@ class Disturbance:
 
     def wrench(self, t: float) -> Vec:
         """W(t) at the tool frame: (f_x, f_y, f_z, t_x, t_y, t_z)."""
+        if self._last is not None and self._last[0] == t:
+            return self._last[1]
         f1, f2 = self.f(t)
         a, b = self._a1, self._a2
-        return (f1 * a[0] + f2 * b[0], f1 * a[1] + f2 * b[1], f1 * a[2] + f2 * b[2],
-                f1 * a[3] + f2 * b[3], f1 * a[4] + f2 * b[4], f1 * a[5] + f2 * b[5])
+        W = (f1 * a[0] + f2 * b[0], f1 * a[1] + f2 * b[1], f1 * a[2] + f2 * b[2],
+             f1 * a[3] + f2 * b[3], f1 * a[4] + f2 * b[4], f1 * a[5] + f2 * b[5])
+        self._last = (t, W)
+        return W
 
     def w(self, Cqd: Vec, G: Vec, JTf: Vec) -> Vec:
         """w of (4), from this state's C(x, nu) nu, G(x) and J^T(x) W(t)."""
