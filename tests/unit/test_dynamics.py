@@ -207,9 +207,10 @@ def test_the_wrench_is_f1_and_f2_along_their_force_and_torque_axes(t, axes):
     fa = (tuple(axes[0:3]), tuple(axes[3:6]))
     ta = (tuple(axes[6:9]), tuple(axes[9:12]))
     dist = Disturbance(0.2, 0.2, "products", (0.5, 0.8), 1.5, fa, ta)
-    f1, f2 = dist.f(t)
-    want = [f1 * a + f2 * b for a, b in zip(fa[0] + ta[0], fa[1] + ta[1], strict=True)]
-    assert dist.wrench(t) == pytest.approx(want, rel=1e-14, abs=1e-14)
+    for s in (t, t, t + 0.37, t):   # one after the other, as RK4 asks
+        f1, f2 = dist.f(s)
+        want = [f1 * a + f2 * b for a, b in zip(fa[0] + ta[0], fa[1] + ta[1], strict=True)]
+        assert dist.wrench(s) == pytest.approx(want, rel=1e-14, abs=1e-14)
 
 
 def test_the_scenario_builds_the_wrench_it_states():
