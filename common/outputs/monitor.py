@@ -156,11 +156,11 @@ class RobotView:
                                                               radii=0.01), static=True)
 
     def view(self) -> rrb.View:
-        hidden = {f"/robot/{self.name}/collision_geometries": rrb.EntityBehavior(visible=False)}
         r = self.reach
         eye = rrb.EyeControls3D(position=(2.2 * r, -2.2 * r, 1.6 * r), look_target=(0, 0, 0.5 * r),
                                 eye_up=(0, 0, 1))
-        return rrb.Spatial3DView(name="robot", origin="/robot", overrides=hidden, eye_controls=eye)
+        return rrb.Spatial3DView(name="robot", origin="/robot", eye_controls=eye, overrides={
+            f"/robot/{self.name}/collision_geometries": rrb.EntityBehavior(visible=False)})
 
     def pose(self, k: int, q: Vec) -> None:
         self._k.append(k)
