@@ -4,6 +4,9 @@ phi(e) = -sign(e) (k1 |e|^(2-m/n) + k2 |e|^(m/n) + k3 |e| + k4) is the position 
 alpha_nu (26) with gains k1..k4 and the velocity law inside tau (36) with gains k5..k8; the
 trigger functions (28) and (38) share its shape too. The sensor and the controller both call
 these, so a trigger and the law it guards can never disagree.
+
+The paper's gains are diagonal matrices (one value per joint), and so are rho_p and rho_nu:
+`JointLaws` holds one joint's share of them, and a run has one per joint.
 """
 
 from __future__ import annotations
@@ -27,6 +30,17 @@ class LawGains:
         return cls(k[0], k[1], k[2], k[3], 2.0 - m / n, m / n)
 
 
+@dataclass(frozen=True)
+class JointLaws:
+    """One joint's laws and triggers: phi_p (k1..k4), phi_nu (k5..k8), rho_p of (28), rho_nu
+    of (38)."""
+
+    p: LawGains
+    nu: LawGains
+    rho_p: float
+    rho_nu: float
+
+
 def sig(a: float, v: float) -> float:
     """sig^a(v) = sign(v) |v|^a."""
     if v > 0.0:
@@ -34,6 +48,14 @@ def sig(a: float, v: float) -> float:
     if v < 0.0:
         return -((-v) ** a)
     return 0.0
+
+
+def sig2(v: float, a: float, b: float) -> tuple[float, float]:
+    """(sig^a(v), sig^b(v)) at once: |v| is taken once (the observer's N needs both)."""
+    s = abs(v)
+    if v < 0.0:
+        return -(s ** a), -(s ** b)
+    return s ** a, s ** b
 
 
 def phi(e: float, g: LawGains) -> float:
@@ -49,3 +71,13 @@ def trigger(z: float, e: float, rho: float, g: LawGains) -> float:
     """Y of (28) and (38): |z| - rho (k_a |e|^a + k_b |e|^b + k_lin |e|) - k_0; fire when >= 0."""
     s = abs(e)
     return abs(z) - rho * (g.k_a * s ** g.a + g.k_b * s ** g.b + g.k_lin * s) - g.k_0
+
+
+def phi_and_trigger(e: float, held: float, rho: float, g: LawGains) -> tuple[float, float]:
+    """phi(e) and the trigger Y for z = phi(e) - held (27), sharing one evaluation of the powers.
+
+    Equal, operation for operation, to `phi(e, g)` and `trigger(phi(e, g) - held, e, rho, g)`."""
+    s = abs(e)
+    part = g.k_a * s ** g.a + g.k_b * s ** g.b + g.k_lin * s
+    p = 0.0 if e == 0.0 else (-(part + g.k_0) if e > 0.0 else part + g.k_0)
+    return p, abs(p - held) - rho * part - g.k_0

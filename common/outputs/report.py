@@ -23,7 +23,7 @@ OBSERVER_FROM_S = 5.0
 def build(sc: Scenario, trace: dict[str, np.ndarray], ledgers: dict[str, dict[str, Any]],
           wall_time_s: float, transport: str, extra: dict[str, Any] | None = None
           ) -> dict[str, Any]:
-    n, samples = sc.arm.n_joints, len(trace["t"])
+    n, samples = sc.n_joints, len(trace["t"])
     if not samples:   # stopped before its first sample was complete: nothing was measured
         trace = {k: v if k == "t" else v.reshape(0, n) for k, v in trace.items()}
     t, e_p = trace["t"], np.abs(trace["e_p"])
@@ -157,7 +157,16 @@ def format_table(r: dict[str, Any]) -> str:
     sc = r["scenario"]
     lines = [f"run {sc['run_id']}: {r['samples'][0]} samples of {sc['period_s'] * 1e3:g} ms, "
              f"ETC {'on' if sc['etc'] else 'off'}, transport {sc['transport']}, "
-             f"wall time {r['wall_time_s']:.2f} s", ""]
+             f"wall time {r['wall_time_s']:.2f} s"]
+    arm = r.get("arm")
+    if arm:
+        origin = arm["robot"] or arm["urdf"] or ("closed form" if arm["model"] == "two_link"
+                                                 else "planar chain")
+        lines.append(f"arm {arm['model']} ({origin}), tool frame {arm['tool_frame']}, "
+                     f"controlled joints: "
+                     + ", ".join(f"{j + 1} {name}" for j, name in enumerate(arm["joints"]))
+                     + (f"; locked: {', '.join(arm['locked'])}" if arm.get("locked") else ""))
+    lines.append("")
     head = f"{'':34}" + "".join(f"{'joint ' + str(j + 1):>14}" for j in range(n))
     lines.append(head)
 

@@ -287,10 +287,13 @@ def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "plot":
         return _plot(args)
     sc = _load(args)
-    if args.command in ("run", PLANT):
-        from etc_cosim.shell.wiring import check_trace_budget
+    from etc_cosim.shell import wiring
 
-        check_trace_budget(sc)      # before any process starts
+    # a URDF that is missing or does not parse, a tool frame that does not exist, or a trace that
+    # cannot fit is refused here, before any process starts
+    wiring.arm_model(sc)
+    if args.command in ("run", PLANT):
+        wiring.check_trace_budget(sc)
     if args.command == "run":
         return _run(args, sc)
     return _role(args, sc)
@@ -347,11 +350,12 @@ def _sweep(args: argparse.Namespace) -> int:
         raise ConfigError(f"--links = {args.links!r}: the gated links are sample and command")
     given = config.load(args.scenario, _base(args)).sweep.vary
     axes = list({a.name: a for a in map(sweep.setting_axis, (*given, *args.vary))}.values())
-    classic = not axes and args.loss is None and args.delay_ms is None
+    varied = bool(axes)             # settings vary: one run per point unless --seeds says more
+    classic = not varied and args.loss is None and args.delay_ms is None
     axes += sweep.network_axes(
         list(sweep.DEFAULT_LOSS) if classic else args.loss,
         list(sweep.DEFAULT_DELAY_MS) if classic else args.delay_ms, links)
-    seeds = args.seeds or (sweep.DEFAULT_SEEDS if classic or not axes else 1)
+    seeds = args.seeds or (1 if varied else sweep.DEFAULT_SEEDS)
     if seeds != 1 or args.seeds:
         axes.append(sweep.seed_axis(seeds))
     rows, computed = _batch(args, lambda scheduler: sweep.run(

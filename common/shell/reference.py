@@ -31,7 +31,7 @@ class Outcome:
 
 def run_memory(sc: Scenario, progress: bool = False) -> Outcome:
     """Run the scenario in this process and return its report and trace."""
-    n = sc.arm.n_joints
+    n = sc.n_joints
     codec, keys = Codec(sc.run.run_id, n), Keys(sc.run.run_id, n)
     plant = wiring.plant(sc)
     endpoints = [Endpoint(node, codec, keys, wiring.impairments(sc, node.subscriptions))
@@ -47,7 +47,8 @@ def run_memory(sc: Scenario, progress: bool = False) -> Outcome:
         raise StalledError(f"the run stalled at sample {plant.k} of {plant.samples}")
     trace = plant.trace.arrays()
     ledgers = {ep.node.name: ep.ledger.to_dict() for ep in endpoints}
-    extra: dict[str, Any] = {"plant": plant.counters()}
+    extra: dict[str, Any] = {"plant": plant.counters(),
+                             "arm": wiring.arm_report(sc, plant.arm.model)}
     if plant.stopped:
         extra["stopped"] = plant.stopped
     return Outcome(report.build(sc, trace, ledgers, wall, "memory", extra), trace, ledgers)

@@ -86,7 +86,7 @@ def serve_responder(sc: Scenario, role: str, net: NetConfig, opts: Options) -> i
     """Run the observer or the controller until the plant ends the run or disappears."""
     pin(opts.pin_cpu)
     stop = Stop()
-    n = sc.arm.n_joints
+    n = sc.n_joints
     keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
     node = wiring.responder(sc, role)
     ep = Endpoint(node, codec, keys, wiring.impairments(sc, node.subscriptions),
@@ -134,7 +134,7 @@ def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = F
     """Run the plant as time master; return the report of whatever was completed."""
     pin(opts.pin_cpu)
     stop = Stop()
-    n = sc.arm.n_joints
+    n = sc.n_joints
     keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
     plant = wiring.plant(sc, lockstep=opts.clock == "lockstep", truth=monitored)
     peers = {*PEERS, MONITOR} if monitored else set(PEERS)
@@ -171,6 +171,7 @@ def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = F
         gathered = fabric.gather([p for p in PEERS if p in fabric.alive], timeout_s=grace)
         ledgers = _ledgers(ep, gathered, extra)
         extra["plant"] = plant.counters()
+        extra["arm"] = wiring.arm_report(sc, plant.arm.model)
         if plant.stopped:
             extra["stopped"] = plant.stopped
         extra["faults"] = {"events": loop.faults,

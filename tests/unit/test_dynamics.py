@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from etc_cosim import config
-from etc_cosim.core.arm import LinkParams, PlanarChain, matvec
+from etc_cosim.core.arm import LinkParams
 from etc_cosim.plant.disturbance import Disturbance
 from etc_cosim.plant.dynamics import TrueArm
 from etc_cosim.shell import wiring
@@ -19,18 +19,24 @@ from etc_cosim.shell import wiring
 SC = config.load()
 H = SC.run.period_s                       # 1 ms
 TWO = wiring.arm_model(SC)
-CHAIN3 = PlanarChain(LinkParams(m=(1.0, 0.7, 0.4), l=(0.4, 0.3, 0.25), r=(0.2, 0.12, 0.1),
-                                I=(0.02, 0.01, 0.005), g=9.81))
+try:
+    from etc_cosim.core import pinocchio_arm as pa
+except ImportError:   # the robots extra is not installed: only the closed form is tested
+    pa = None
+CHAIN3 = (pa.planar_chain(LinkParams(m=(1.0, 0.7, 0.4), l=(0.4, 0.3, 0.25),
+                                     r=(0.2, 0.12, 0.1), I=(0.02, 0.01, 0.005), g=9.81))
+          if pa else None)
+needs_pinocchio = pytest.mark.skipif(pa is None, reason="needs the robots extra")
 
 
 def paper_disturbance():
-    d = SC.disturbance
-    return Disturbance(d.c_ratio, d.g_ratio, d.force, d.force_omega, d.force_gain)
+    return wiring.disturbance(SC)
 
 
 def test_default_scenario_disturbance_is_the_papers():
     assert paper_disturbance().__dict__ == Disturbance(0.2, 0.2, "products", (0.5, 0.8),
                                                        1.0).__dict__
+    assert paper_disturbance().wrench(1.3) == (*paper_disturbance().f(1.3), 0.0, 0.0, 0.0, 0.0)
 
 
 # --- the disturbance of (4) ------------------------------------------------------------------
@@ -65,12 +71,13 @@ def test_accel_solves_the_true_plant_of_eq_1(q, qd, tau, t):
     dist = paper_disturbance()
     qdd, w = TrueArm(TWO, dist).accel(t, q, qd, tau)
     M, Cqd, G = (np.asarray(a) for a in TWO.terms(q, qd))
-    JTf = np.asarray(TWO.jacobian(q)).T @ np.asarray(dist.f(t))
+    JTf = np.asarray(TWO.jacobian(q))[:2].T @ np.asarray(dist.f(t))   # the paper's J: x, y
     lhs = M @ np.asarray(qdd) + 1.2 * Cqd + 1.2 * G + JTf
     assert np.allclose(lhs, tau, rtol=1e-11, atol=1e-11)
     assert np.allclose(w, -0.2 * Cqd - 0.2 * G - JTf, rtol=1e-12, atol=1e-12)
 
 
+@needs_pinocchio
 def test_accel_without_disturbance_has_zero_w():
     qdd, w = TrueArm(CHAIN3, None).accel(0.0, (0.1, 0.2, 0.3), (0.5, -0.5, 1.0), (1.0, 2.0, 3.0))
     assert w == (0.0, 0.0, 0.0)
@@ -81,12 +88,12 @@ def test_accel_without_disturbance_has_zero_w():
 
 def energy(model, q, qd):
     M = model.terms(q, qd)[0]
-    return 0.5 * float(np.dot(qd, matvec(M, qd))), model.potential(q)
+    return 0.5 * float(np.dot(qd, np.asarray(M) @ np.asarray(qd))), model.potential(q)
 
 
 @pytest.mark.parametrize(("model", "q0", "qd0"), [
     (TWO, (0.3, -0.4), (2.0, -1.5)),
-    (CHAIN3, (0.3, -0.4, 0.5), (1.5, -1.0, 2.0)),
+    pytest.param(CHAIN3, (0.3, -0.4, 0.5), (1.5, -1.0, 2.0), marks=needs_pinocchio),
 ], ids=["two_link", "chain3"])
 def test_unforced_undisturbed_arm_conserves_energy_to_1e_6_over_5_s(model, q0, qd0):
     """E = 1/2 qd^T M qd + P(q) stays within 1e-6 of the initial kinetic energy (RK4, h = 1 ms)."""
@@ -190,3 +197,39 @@ def test_substeps_equal_repeated_single_steps_exactly():
     qa, qda = arm.step(0.3, (0.2, 0.4), (0.5, -1.0), tau, H / 2, 1)
     qb, qdb = arm.step(0.3 + H / 2, qa, qda, tau, H / 2, 1)
     assert (q2, qd2) == (qb, qdb)
+
+
+# --- the wrench of (4) at the tool frame ----------------------------------------------------
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(0.0, 100.0), st.lists(st.floats(-3, 3), min_size=12, max_size=12))
+def test_the_wrench_is_f1_and_f2_along_their_force_and_torque_axes(t, axes):
+    fa = (tuple(axes[0:3]), tuple(axes[3:6]))
+    ta = (tuple(axes[6:9]), tuple(axes[9:12]))
+    dist = Disturbance(0.2, 0.2, "products", (0.5, 0.8), 1.5, fa, ta)
+    for s in (t, t, t + 0.37, t):   # one after the other, as RK4 asks
+        f1, f2 = dist.f(s)
+        want = [f1 * a + f2 * b for a, b in zip(fa[0] + ta[0], fa[1] + ta[1], strict=True)]
+        assert dist.wrench(s) == pytest.approx(want, rel=1e-14, abs=1e-14)
+
+
+def test_the_scenario_builds_the_wrench_it_states():
+    sc = config.load(None, ["disturbance.force_axes=[[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]",
+                            "disturbance.torque_axes=[[0.0, 0.0, 0.0], [0.0, 0.0, 0.5]]",
+                            "disturbance.axes=local"])
+    dist = wiring.disturbance(sc)
+    assert dist.local
+    f1, f2 = dist.f(2.0)
+    assert dist.wrench(2.0) == (f2, 0.0, f1, 0.0, 0.0, 0.5 * f2)
+    assert not wiring.disturbance(SC).local
+    assert wiring.disturbance(config.load(None, ["disturbance.enabled=false"])) is None
+
+
+def test_a_torque_about_z_on_the_planar_arm_acts_on_every_joint():
+    """(4) with a pure torque t_z at the tip: J^T (0; t_z) = t_z on both joints."""
+    dist = Disturbance(0.0, 0.0, "products", (0.5, 0.8), 1.0, ((0.0,) * 3, (0.0,) * 3),
+                       ((0.0, 0.0, 1.0), (0.0, 0.0, 0.0)))
+    q, qd, t = (0.4, -0.3), (0.2, 0.1), 1.7
+    _, w = TrueArm(TWO, dist).accel(t, q, qd, (0.0, 0.0))
+    f1, _ = dist.f(t)
+    assert w == pytest.approx((-f1, -f1), rel=1e-14)
