@@ -204,8 +204,11 @@ class ControlConfig:
     m: int = 9
     n: int = 13
     initial_jump: str = "none"         # ASSUMPTION: no phi_p jump fed forward at t = 0
-    on_controller_loss: str = "hold"   # safe policy: "hold" the last commands, or "gravity":
-                                       # tau = G(x) - w_hat, no feedback terms
+    on_controller_loss: str = "brake"  # the servo's policy while the controller is away:
+                                       # "brake" (hold q where the fault was detected),
+                                       # "hold" the last commands, or "gravity" (G - w_hat only)
+    brake_kp: Gain = 100.0             # the brake's PD gains [1/s^2], [1/s]: critically damped
+    brake_kd: Gain = 20.0              # at 10 rad/s
 
     def __post_init__(self) -> None:
         for name in GAINS:
@@ -215,8 +218,13 @@ class ControlConfig:
         _check(0 < self.m < self.n, "control.m", self.m, f"needs 0 < m < n = {self.n}")
         _check(self.initial_jump in ("none", "from_zero"), "control.initial_jump",
                self.initial_jump, "expected 'none' or 'from_zero'")
-        _check(self.on_controller_loss in ("hold", "gravity"), "control.on_controller_loss",
-               self.on_controller_loss, "expected 'hold' or 'gravity'")
+        _check(self.on_controller_loss in ("brake", "hold", "gravity"),
+               "control.on_controller_loss", self.on_controller_loss,
+               "expected 'brake', 'hold' or 'gravity'")
+        for name in ("brake_kp", "brake_kd"):
+            value = getattr(self, name)
+            _check(all(v > 0 for v in per_joint(value, 1)), f"control.{name}", value,
+                   "must be > 0")
 
 
 @dataclass(frozen=True)
@@ -333,7 +341,8 @@ class Scenario:
         _per_joint("initial.qd", self.initial.qd, n)
         _per_joint("trajectory.offset", self.trajectory.offset, n)
         _per_joint("trajectory.amplitude", self.trajectory.amplitude, n)
-        for section, names in (("trigger", ("rho_p", "rho_nu")), ("control", GAINS)):
+        for section, names in (("trigger", ("rho_p", "rho_nu")),
+                               ("control", (*GAINS, "brake_kp", "brake_kd"))):
             for name in names:
                 value = getattr(getattr(self, section), name)
                 if not isinstance(value, float):

@@ -8,6 +8,14 @@ events alpha_nu' = x_d''; the sample a new phi_p is applied, its jump is fed for
 alpha_nu' = x_d'' + (phi_p,new - phi_p,old) / h. At t = 0 there is no old value: by default
 no jump is fed forward (ASSUMPTION); `from_zero` differentiates alpha_nu from alpha_nu(0-) = 0
 instead, which brings the velocity loop on track at once at the price of one large torque.
+
+While the controller is away the servo runs a safe policy at the robot, on its own state and the
+latest estimate: "brake", a computed-torque PD hold of the configuration q_hold at the moment the
+fault was detected,
+
+    tau = M(q) (-Kp (q - q_hold) - Kd q') + C(q, q') q' + G(q) - w_hat                (brake)
+
+"hold", (36) with the last delivered commands; or "gravity", tau = G(q) - w_hat.
 """
 
 from __future__ import annotations
@@ -15,9 +23,12 @@ from __future__ import annotations
 from etc_cosim.core.arm import ArmModel, Vec
 from etc_cosim.core.trajectory import SumOfSines
 
+SAFE_POLICIES = ("brake", "hold", "gravity")
+
 
 class Actuator:
-    def __init__(self, model: ArmModel, traj: SumOfSines, period_s: float, initial_jump: str):
+    def __init__(self, model: ArmModel, traj: SumOfSines, period_s: float, initial_jump: str,
+                 brake_kp: Vec | None = None, brake_kd: Vec | None = None):
         if initial_jump not in ("none", "from_zero"):
             raise ValueError(f"control.initial_jump: unknown policy {initial_jump!r}")
         n = model.n
@@ -26,7 +37,20 @@ class Actuator:
         self.phi_p: list[float | None] = [None] * n
         self.u_nu = [0.0] * n                    # zero until the first command arrives
         self._jump = [0.0] * n
-        self.gravity_only = False                # the safe policy while the controller is away
+        self.kp = brake_kp or (100.0,) * n
+        self.kd = brake_kd or (20.0,) * n
+        self.safe: str | None = None             # the safe policy in force, if any
+        self.q_hold: Vec = (0.0,) * n
+
+    def engage(self, policy: str, q: Vec) -> None:
+        """The controller is away: run `policy` from now on, holding `q` if it brakes."""
+        if policy not in SAFE_POLICIES:
+            raise ValueError(f"control.on_controller_loss: unknown policy {policy!r}")
+        self.safe, self.q_hold = policy, q
+
+    def release(self) -> None:
+        """The controller is back: its commands rule again."""
+        self.safe = None
 
     def apply(self, joint: int, phi_p: float | None, u_nu: float | None) -> None:
         """Take one delivered command."""
@@ -44,10 +68,17 @@ class Actuator:
             self._kick = False
             self._jump = [jmp + v + (p or 0.0) for jmp, v, p in zip(self._jump, vd, self.phi_p,
                                                                     strict=True)]
-        if self.gravity_only:
+        if self.safe == "gravity":
             self._jump = [0.0] * len(q)
             _, G = self.model.bias(q, qd)
             return tuple(g - w for g, w in zip(G, w_hat, strict=True))
+        if self.safe == "brake":
+            self._jump = [0.0] * len(q)
+            a = tuple(-kp * (x - x0) - kd * v
+                      for kp, kd, x, x0, v in zip(self.kp, self.kd, q, self.q_hold, qd,
+                                                  strict=True))
+            return tuple(f - w for f, w in zip(self.model.inverse(q, qd, a), w_hat,  # (brake)
+                                               strict=True))
         acc = tuple(u + a + jmp / self.h
                     for u, a, jmp in zip(self.u_nu, xdd, self._jump, strict=True))
         self._jump = [0.0] * len(q)

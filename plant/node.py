@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from etc_cosim.core.arm import Vec
-from etc_cosim.plant.actuator import Actuator
+from etc_cosim.plant.actuator import SAFE_POLICIES, Actuator
 from etc_cosim.plant.dynamics import TrueArm
 from etc_cosim.plant.sensor import Sensor
 from etc_cosim.plant.trace import Trace
@@ -39,8 +39,6 @@ from etc_cosim.protocol import (
     Sample,
     Truth,
 )
-
-SAFE_POLICIES = ("hold", "gravity")
 
 
 @dataclass(frozen=True)
@@ -217,7 +215,7 @@ class PlantNode:
         if node == CONTROLLER:
             self.controller_up = False
             self._outstanding = [0] * len(self._outstanding)   # no answer will come
-            self.actuator.gravity_only = self.on_loss == "gravity"
+            self.actuator.engage(self.on_loss, self.q)
         elif node == OBSERVER:
             self.observer_up = False
         return self._maybe_advance()
@@ -226,7 +224,7 @@ class PlantNode:
         """A role is back: a new controller gets a fresh sample of every joint."""
         if node == CONTROLLER:
             self.controller_up = True
-            self.actuator.gravity_only = False
+            self.actuator.release()
             self.sensor.force_next()
         elif node == OBSERVER:
             self.observer_up = True

@@ -134,7 +134,9 @@ def plant(sc: Scenario, lockstep: bool = True, truth: bool = False) -> PlantNode
     traj = trajectory(sc)
     dist = disturbance(sc)
     sensor = Sensor(traj, joint_laws(sc), sc.trigger.etc)
-    actuator = Actuator(model, traj, sc.run.period_s, sc.control.initial_jump)
+    n, c = sc.n_joints, sc.control
+    actuator = Actuator(model, traj, sc.run.period_s, c.initial_jump,
+                        per_joint(c.brake_kp, n), per_joint(c.brake_kd, n))
     return PlantNode(TrueArm(model, dist), sensor, actuator, period_s=sc.run.period_s,
                      substeps=sc.run.substeps, samples=sc.run.samples, q0=sc.initial.q,
                      qd0=sc.initial.qd, lockstep=lockstep, truth=truth,
