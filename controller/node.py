@@ -2,6 +2,14 @@
 
 Per joint it holds phi_p(e_p(t_k)) of the last ETM-p sample, for alpha_nu (26) when only
 ETM-nu fires. It keeps no clock: it is purely reactive.
+
+Sequence numbers (docs/choices.md): the first sample of a joint sets where it starts (a
+controller may join mid-run); then a sample whose seq was already seen is `stale`. In lockstep
+every sample reaches the controller once and in order (a loss on the way is reported through
+`lost`), so one beyond the next expected is refused as `future`: accepting it would make the
+real next sample look stale and stall the run. On a wall clock a delayed sample may be overtaken
+by a newer one of its joint; the newer one is answered, and the overtaken one, when it arrives,
+is refused as stale.
 """
 
 from __future__ import annotations
@@ -27,10 +35,12 @@ class ControllerNode:
     subscriptions: tuple[str, ...] = (SAMPLE,)
     publications: tuple[str, ...] = (COMMAND, NOCOMMAND)
 
-    def __init__(self, traj: SumOfSines, gains_p: LawGains, gains_nu: LawGains, n_joints: int):
+    def __init__(self, traj: SumOfSines, gains_p: LawGains, gains_nu: LawGains, n_joints: int,
+                 lockstep: bool = True):
         self.traj, self.gp, self.gv = traj, gains_p, gains_nu
+        self.lockstep = lockstep
         self._phi_p = [0.0] * n_joints
-        self._next_seq = [0] * n_joints
+        self._next_seq: list[int | None] = [None] * n_joints   # None: no sample of it yet
 
     def start(self) -> list[Out]:
         return []
@@ -38,14 +48,13 @@ class ControllerNode:
     def lost(self, link: str, msg: Message) -> list[Out]:
         """A sample lost on its way: tell the lockstep no command will come (sync channel)."""
         s = _sample(link, msg)
+        self._take(s)
         return [(NOCOMMAND, s.joint, NoCommand(s.k, s.seq, s.joint))]
 
     def handle(self, link: str, msg: Message) -> list[Out]:
         s = _sample(link, msg)
         j = s.joint
-        if s.seq < self._next_seq[j]:
-            raise Rejected("stale", f"sample seq {s.seq} of joint {j} already answered")
-        self._next_seq[j] = s.seq + 1
+        self._take(s)
         xd, vd, _ = self.traj.at(s.t)
         phi_p = u_nu = None
         if s.etm_p:
@@ -53,6 +62,16 @@ class ControllerNode:
         if s.etm_nu:
             u_nu = phi(s.qd - (vd[j] + self._phi_p[j]), self.gv)        # in (36)
         return [(COMMAND, j, Command(s.k, s.seq, j, phi_p, u_nu))]
+
+    def _take(self, s: Sample) -> None:
+        """Check the sample's place in its joint's sequence and move past it."""
+        j, nxt = s.joint, self._next_seq[s.joint]
+        if nxt is not None:
+            if s.seq < nxt:
+                raise Rejected("stale", f"sample seq {s.seq} of joint {j} already answered")
+            if s.seq > nxt and self.lockstep:
+                raise Rejected("future", f"sample seq {s.seq} of joint {j}, expected {nxt}")
+        self._next_seq[j] = s.seq + 1
 
 
 def _sample(link: str, msg: Message) -> Sample:

@@ -34,7 +34,8 @@ class ObserverNode:
         if type(msg) is not Measurement:
             raise Rejected("kind", f"{type(msg).__name__} on the {link} link")
         if self._next_k is not None and msg.k != self._next_k:
-            raise Rejected("stale", f"measurement k = {msg.k}, expected {self._next_k}")
+            raise Rejected("stale" if msg.k < self._next_k else "future",
+                           f"measurement k = {msg.k}, expected {self._next_k}")
         self._next_k = msg.k + 1
         w_hat = self.fxo.update(msg.q, msg.qd, msg.qdd, msg.tau)
         return [(ESTIMATE, None, Estimate(msg.k, w_hat))]

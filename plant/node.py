@@ -145,6 +145,8 @@ class PlantNode:
 
     def handle(self, link: str, msg: Message) -> list[Out]:
         if type(msg) is Estimate:
+            if msg.k > self.k:
+                raise Rejected("future", f"estimate k = {msg.k} at sample {self.k}")
             if msg.k != self.k or self._w_hat is not None:
                 late = msg.k < self.k and not self.lockstep
                 raise Rejected("late" if late else "stale",
@@ -167,9 +169,16 @@ class PlantNode:
         return self._maybe_advance()
 
     def _answered(self, msg: Command | NoCommand) -> None:
-        j = msg.joint
-        if self._outstanding[j] == 0 or msg.k > self.k or (self.lockstep and msg.k != self.k):
-            raise Rejected("stale", f"answer k = {msg.k} joint {j} at sample {self.k}")
+        """An answer must be to a sample sent and not yet answered: in lockstep, to the one
+        sample of its joint in flight."""
+        j, last = msg.joint, self._seq[msg.joint] - 1   # the newest sample of the joint
+        if msg.k > self.k or msg.seq > last:
+            raise Rejected("future", f"answer k = {msg.k} seq {msg.seq} joint {j} at sample "
+                                     f"{self.k}, newest sample seq {last}")
+        if (self._outstanding[j] == 0
+                or (self.lockstep and (msg.k != self.k or msg.seq != last))):
+            raise Rejected("stale", f"answer k = {msg.k} seq {msg.seq} joint {j} at sample "
+                                    f"{self.k}")
         self._outstanding[j] -= 1
 
     def _maybe_advance(self) -> list[Out]:

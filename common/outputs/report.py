@@ -84,7 +84,7 @@ def _links(ledgers: dict[str, dict[str, Any]], n: int, samples: int) -> dict[str
         base_b = sum(p["baseline_bytes"] for p in per)
         rejected: dict[str, int] = {}
         for led in ledgers.values():
-            for lk, reason, c in led["rejected"]:
+            for lk, _, reason, c in led["rejected"]:
                 if lk == link:
                     rejected[reason] = rejected.get(reason, 0) + c
         lost = [sum(r[2] for led in ledgers.values() for r in led["lost"]
@@ -109,11 +109,12 @@ def _links(ledgers: dict[str, dict[str, Any]], n: int, samples: int) -> dict[str
 
 
 def _rejections(ledgers: dict[str, dict[str, Any]]) -> dict[str, dict[str, int]]:
-    """Every refused payload, by receiving node and reason (sync channel and unknown keys too)."""
+    """Every refused payload, by receiving node, key and reason (sync channel and unknown keys
+    too): "link/reason", or "link/joint/reason" on the per-joint keys (0-based, as in the key)."""
     out: dict[str, dict[str, int]] = {}
     for node, led in ledgers.items():
-        for link, reason, c in led["rejected"]:
-            key = f"{link}/{reason}"
+        for link, joint, reason, c in led["rejected"]:
+            key = f"{link}/{reason}" if joint is None else f"{link}/{joint}/{reason}"
             out.setdefault(node, {})[key] = out.get(node, {}).get(key, 0) + c
     return out
 

@@ -200,6 +200,9 @@ def _rerun_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--rerun-spawn", action="store_true", help="spawn a local Rerun viewer")
     g.add_argument("--rerun-serve", action="store_true",
                    help="serve gRPC and a web viewer for a browser")
+    p.add_argument("--counts-json", metavar="PATH",
+                   help="write the monitor's own per-link counts next to the nodes' counters as "
+                        "JSON (on run: with a --rerun-* sink)")
 
 
 def _load(args: argparse.Namespace) -> Scenario:
@@ -379,6 +382,7 @@ def _run(args: argparse.Namespace, sc: Scenario) -> int:
                                        "rerun_serve"))
     if monitor_args:
         plant_args.append("--monitor")
+        monitor_args += _passthrough(args, ("counts_json",))
     timeout = args.run_timeout_s or opts.run_timeout_s(sc.run.duration_s)
     try:
         return launch(role_args, plant_args, args.connect, timeout, args.lowlatency,
@@ -420,7 +424,7 @@ def _role(args: argparse.Namespace, sc: Scenario) -> int:
         if args.command == MONITOR:
             from etc_cosim.shell.monitor_role import serve_monitor
 
-            return serve_monitor(sc, net, opts, _sink(args))
+            return serve_monitor(sc, net, opts, _sink(args), args.counts_json)
         if args.command != PLANT:
             return serve_responder(sc, args.command, net, opts)
         monitored = args.monitor or os.environ.get(MONITOR_ENV, "0") == "1"

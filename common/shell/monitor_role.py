@@ -7,7 +7,9 @@ when the role starts.
 from __future__ import annotations
 
 import contextlib
+import json
 import time
+from pathlib import Path
 from typing import Any
 
 from etc_cosim.config import Scenario
@@ -21,8 +23,10 @@ from etc_cosim.wire.schema import Codec, SchemaError, decode_report
 from etc_cosim.wire.transport import DATA, Fabric, NetConfig, open_session
 
 
-def serve_monitor(sc: Scenario, net: NetConfig, opts: Options, sink: dict[str, Any]) -> int:
-    """Listen to the whole run, record it in Rerun, and recount every link."""
+def serve_monitor(sc: Scenario, net: NetConfig, opts: Options, sink: dict[str, Any],
+                  counts_json: str | None = None) -> int:
+    """Listen to the whole run, record it in Rerun, and recount every link; write the counts
+    as JSON to `counts_json` if given."""
     from etc_cosim.outputs import monitor  # rerun is imported only by the monitor
 
     pin(opts.pin_cpu)
@@ -67,12 +71,30 @@ def serve_monitor(sc: Scenario, net: NetConfig, opts: Options, sink: dict[str, A
         fabric.close()
     rec.flush()
     print(monitor_counts(recorder.counts, final), flush=True)
+    if counts_json:
+        Path(counts_json).write_text(json.dumps(counts_record(recorder.counts, final), indent=1)
+                                     + "\n")
     return 0 if final is None or _counts_agree(recorder.counts, final) else 4
 
 
 def _counts_agree(counts: dict[str, list[int]], final: dict[str, Any]) -> bool:
     return all(counts.get(name, [0, 0]) == [lk["sent_messages"], lk["sent_bytes"]]
                for name, lk in final["links"].items())
+
+
+def counts_record(counts: dict[str, list[int]], final: dict[str, Any] | None) -> dict[str, Any]:
+    """What `monitor_counts` prints, as data: per link what the monitor heard and, once the
+    report was heard, what the nodes sent (None before)."""
+    links: dict[str, Any] = {}
+    for name in LINKS:
+        m, b = counts.get(name, [0, 0])
+        lk = final["links"][name] if final is not None else None
+        links[name] = {"heard_messages": m, "heard_bytes": b,
+                       "sent_messages": lk["sent_messages"] if lk else None,
+                       "sent_bytes": lk["sent_bytes"] if lk else None,
+                       "agree": [m, b] == [lk["sent_messages"], lk["sent_bytes"]] if lk else None}
+    return {"report_heard": final is not None,
+            "agree": final is not None and _counts_agree(counts, final), "links": links}
 
 
 def monitor_counts(counts: dict[str, list[int]], final: dict[str, Any] | None) -> str:

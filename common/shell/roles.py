@@ -88,7 +88,7 @@ def serve_responder(sc: Scenario, role: str, net: NetConfig, opts: Options) -> i
     stop = Stop()
     n = sc.arm.n_joints
     keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
-    node = wiring.responder(sc, role)
+    node = wiring.responder(sc, role, lockstep=opts.clock == "lockstep")
     ep = Endpoint(node, codec, keys, wiring.impairments(sc, node.subscriptions),
                   time.perf_counter if opts.clock == "realtime" else None)
     with open_session(net) as session:

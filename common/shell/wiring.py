@@ -87,10 +87,11 @@ def observer(sc: Scenario) -> ObserverNode:
     return ObserverNode(FixedTimeObserver(arm_model(sc), gains, sc.run.period_s, o.chi1_update))
 
 
-def controller(sc: Scenario) -> ControllerNode:
-    return ControllerNode(trajectory(sc), position_gains(sc), velocity_gains(sc), sc.arm.n_joints)
+def controller(sc: Scenario, lockstep: bool = True) -> ControllerNode:
+    return ControllerNode(trajectory(sc), position_gains(sc), velocity_gains(sc), sc.arm.n_joints,
+                          lockstep=lockstep)
 
 
-def responder(sc: Scenario, role: str) -> Node:
+def responder(sc: Scenario, role: str, lockstep: bool = True) -> Node:
     """The observer or the controller node of a scenario."""
-    return observer(sc) if role == OBSERVER else controller(sc)
+    return observer(sc) if role == OBSERVER else controller(sc, lockstep)

@@ -55,11 +55,11 @@ class Endpoint:
             if self.observe is not None:
                 self.observe(link, joint, False)
         except (SchemaError, Rejected) as exc:
-            self.ledger.count_rejected(link, exc.reason)
+            self.ledger.count_rejected(link, exc.reason, joint)
             log.debug("%s rejected a payload on %s: %s", self.node.name, key, exc)
             return []
         except ArithmeticError as exc:  # last line of defence: no payload may crash a node
-            self.ledger.count_rejected(link, "arithmetic")
+            self.ledger.count_rejected(link, "arithmetic", joint)
             log.warning("%s could not compute with a payload on %s: %s", self.node.name, key, exc)
             return []
         self.ledger.count_received(link, joint, len(payload))
@@ -103,7 +103,8 @@ class Endpoint:
             try:
                 outs += self._handle_copies(link, msg, nbytes, copies)
             except (Rejected, ArithmeticError) as exc:
-                self.ledger.count_rejected(link, getattr(exc, "reason", "arithmetic"))
+                self.ledger.count_rejected(link, getattr(exc, "reason", "arithmetic"),
+                                           msg.joint)  # type: ignore[union-attr]
         return self.outgoing(outs)
 
     def outgoing(self, outs: list[Out]) -> list[Wire]:

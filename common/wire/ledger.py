@@ -10,7 +10,7 @@ class Ledger:
     def __init__(self) -> None:
         self.sent: dict[tuple[str, int | None], list[int]] = {}
         self.received: dict[tuple[str, int | None], list[int]] = {}
-        self.rejected: Counter[tuple[str, str]] = Counter()
+        self.rejected: Counter[tuple[str, int | None, str]] = Counter()   # link, joint, reason
         self.lost: Counter[tuple[str, int | None]] = Counter()        # dropped by an impairment
         self.duplicated: Counter[tuple[str, int | None]] = Counter()  # extra copies delivered
 
@@ -28,8 +28,9 @@ class Ledger:
         c[0] += 1
         c[1] += nbytes
 
-    def count_rejected(self, link: str, reason: str) -> None:
-        self.rejected[(link, reason)] += 1
+    def count_rejected(self, link: str, reason: str, joint: int | None = None) -> None:
+        """One refused payload; `joint` is the joint its key names, if any."""
+        self.rejected[(link, joint, reason)] += 1
 
     def to_dict(self) -> dict[str, Any]:
         """A plain, msgpack- and JSON-friendly form: rows of [link, joint, messages, bytes]."""
@@ -37,7 +38,8 @@ class Ledger:
             "sent": [[lk, j, m, b] for (lk, j), (m, b) in sorted(self.sent.items(), key=_order)],
             "received": [[lk, j, m, b]
                          for (lk, j), (m, b) in sorted(self.received.items(), key=_order)],
-            "rejected": [[lk, r, c] for (lk, r), c in sorted(self.rejected.items())],
+            "rejected": [[lk, j, r, c] for (lk, j, r), c
+                         in sorted(self.rejected.items(), key=_rejected_order)],
             "lost": [[lk, j, c] for (lk, j), c in sorted(self.lost.items(), key=_order)],
             "duplicated": [[lk, j, c]
                            for (lk, j), c in sorted(self.duplicated.items(), key=_order)],
@@ -47,3 +49,8 @@ class Ledger:
 def _order(item: tuple[tuple[str, int | None], Any]) -> tuple[str, int]:
     (link, joint), _ = item
     return link, -1 if joint is None else joint
+
+
+def _rejected_order(item: tuple[tuple[str, int | None, str], int]) -> tuple[str, int, str]:
+    (link, joint, reason), _ = item
+    return link, -1 if joint is None else joint, reason
