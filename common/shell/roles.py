@@ -21,7 +21,16 @@ from etc_cosim.config import Scenario
 from etc_cosim.outputs import report
 from etc_cosim.outputs.progress import Progress
 from etc_cosim.plant.node import PlantNode
-from etc_cosim.protocol import COMMAND, CONTROLLER, MONITOR, NOCOMMAND, PEERS, PLANT, Node
+from etc_cosim.protocol import (
+    COMMAND,
+    CONTROLLER,
+    MONITOR,
+    NOCOMMAND,
+    PEERS,
+    PLANT,
+    TRUTH,
+    Node,
+)
 from etc_cosim.shell import wiring
 from etc_cosim.shell.options import Options
 from etc_cosim.wire.endpoint import Endpoint
@@ -74,7 +83,12 @@ def pin(cpu: int | None) -> None:
 
 def _attach(fabric: Fabric, ep: Endpoint, node: Node, keys: Keys) -> None:
     fabric.subscribe(keys.subscription(link) for link in node.subscriptions)
-    fabric.publish(key for link in node.publications for key in keys.keys_of(link))
+    control = [link for link in node.publications if link != TRUTH]
+    fabric.publish(key for link in control for key in keys.keys_of(link))
+    # The monitor subscribes to the whole run, which a secure router does not reveal to the
+    # plant, so the truth publisher never shows a match there: the plant waits for the
+    # monitor's token instead, which the monitor declares after its subscription.
+    fabric.publish([keys.truth] if TRUTH in node.publications else [], await_match=False)
     fabric.serve_stats()
 
 

@@ -116,6 +116,7 @@ class Fabric:
         self.inbox: queue.SimpleQueue[tuple[int, str, Any]] = queue.SimpleQueue()
         self._entities: list[Any] = []          # keep every declared entity alive
         self._pubs: dict[str, zenoh.Publisher] = {}
+        self._awaited: list[str] = []           # publishers `wait_matched` waits for
         self.alive: set[str] = set()
         put = self.inbox.put
 
@@ -141,8 +142,10 @@ class Fabric:
         for ke in key_exprs:
             self._entities.append(self.session.declare_subscriber(ke, on_data))
 
-    def publish(self, keys: Iterable[str], express: bool = True) -> None:
+    def publish(self, keys: Iterable[str], express: bool = True, await_match: bool = True) -> None:
         for key in keys:
+            if await_match:
+                self._awaited.append(key)
             self._pubs[key] = self.session.declare_publisher(
                 key, congestion_control=zenoh.CongestionControl.BLOCK,
                 reliability=zenoh.Reliability.RELIABLE, express=express)
@@ -153,10 +156,12 @@ class Fabric:
             self.keys.stats(self.name), lambda q: put((QUERY, "", q))))
 
     def wait_matched(self, timeout_s: float) -> None:
-        """Wait until every publisher has a subscriber."""
+        """Wait until every awaited publisher has a subscriber."""
         deadline = time.monotonic() + timeout_s
-        for key, pub in self._pubs.items():
-            while not pub.matching_status:
+        for key in self._awaited:
+            pub = self._pubs[key]
+            # zenoh's stub says bool; it is a MatchingStatus, an object that is always true
+            while not pub.matching_status.matching:  # type: ignore[attr-defined]
                 if time.monotonic() > deadline:
                     raise TransportError(f"{self.name}: nobody subscribes to {key} after "
                                          f"{timeout_s:g} s")
@@ -237,6 +242,7 @@ class Fabric:
             p.undeclare()
         self._entities.clear()
         self._pubs.clear()
+        self._awaited.clear()
 
 
 def token_present(net: NetConfig, key: str, timeout_s: float) -> bool:

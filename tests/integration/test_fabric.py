@@ -5,6 +5,8 @@ from __future__ import annotations
 import signal
 import subprocess
 
+import pytest
+
 from etc_cosim import config
 from etc_cosim.shell.launch import free_port
 from etc_cosim.shell.reference import run_memory
@@ -45,3 +47,21 @@ def test_a_run_across_two_linked_routers_equals_the_memory_run(tmp_path):
     mem = run_memory(config.load(None, ["run.duration_s=2"]))
     assert_bitwise_equal(mem.trace, trace)
     assert counters(rep) == counters(mem.report)
+
+
+def test_a_role_announces_itself_only_once_its_publishers_reach_a_subscriber(router):
+    from etc_cosim.wire.keys import Keys
+    from etc_cosim.wire.transport import Fabric, NetConfig, TransportError, open_session
+
+    keys = Keys("matched", 2)
+    net = NetConfig("client", (), (router.endpoint,))
+    with open_session(net) as a, open_session(net) as b:
+        fabric = Fabric(a, keys, "observer")
+        fabric.publish([keys.estimate])
+        with pytest.raises(TransportError, match="nobody subscribes to"):
+            fabric.wait_matched(0.5)
+        sub = b.declare_subscriber(keys.estimate, lambda s: None)
+        fabric.announce(30)            # returns once b's subscriber is known to a
+        assert a.liveliness().get(keys.alive("observer"), timeout=5).recv().ok is not None
+        sub.undeclare()
+        fabric.close()
