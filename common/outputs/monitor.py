@@ -196,5 +196,7 @@ class Recorder:
                         recording=self.rec)
 
     def _index(self, ks: np.ndarray) -> list[rr.TimeColumn]:
-        return [rr.TimeColumn(SIM_TIME, duration=ks * self.h),
-                rr.TimeColumn(SAMPLE_INDEX, sequence=ks)]
+        # whole nanoseconds, rounded: Rerun truncates float seconds (k h = 1.025 s became
+        # 1.024999999 s)
+        ns = np.round(ks * (self.h * 1e9)).astype(np.int64).astype("timedelta64[ns]")
+        return [rr.TimeColumn(SIM_TIME, duration=ns), rr.TimeColumn(SAMPLE_INDEX, sequence=ks)]

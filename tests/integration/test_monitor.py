@@ -1,48 +1,141 @@
-"""The Rerun monitor records a run completely, recounts every link, and never changes the run."""
+"""The Rerun monitor records a run exactly, recounts every link, and never changes the run.
+
+rerun-sdk is part of the test extra: without it this module fails to import, it is not skipped.
+"""
 
 from __future__ import annotations
 
-from collections import Counter
+import json
+from collections import defaultdict
 
+import numpy as np
+import pyarrow as pa
 import pytest
+import rerun.chunk as rr_chunk
 
 from etc_cosim import config
 from etc_cosim.shell.reference import run_memory
 from tests.helpers import assert_bitwise_equal, cli, load_run
 
-rr_chunk = pytest.importorskip("rerun.chunk")
+H_NS = 1_000_000     # the scenario's period, 1 ms, in the sim_time timeline's nanoseconds
+LINKS = ("measurement", "estimate", "sample", "command")
 
 
-def _rows(path) -> Counter:
-    """Non-static rows per entity path in an .rrd file."""
-    rows: Counter = Counter()
+class Entity:
+    """The non-static rows of one entity path, in sample order, on both timelines."""
+
+    def __init__(self) -> None:
+        self.sample: list[np.ndarray] = []
+        self.sim_time_ns: list[np.ndarray] = []
+        self.scalars: list[np.ndarray] = []
+
+    def add(self, batch: pa.RecordBatch) -> None:
+        self.sample.append(batch.column("sample").to_numpy())
+        self.sim_time_ns.append(batch.column("sim_time").cast(pa.int64()).to_numpy())
+        if "Scalars:scalars" in batch.schema.names:
+            col = batch.column("Scalars:scalars")
+            assert all(len(v) == 1 for v in col.to_pylist()), "one scalar per row"
+            self.scalars.append(col.flatten().to_numpy())
+
+    def done(self) -> Entity:
+        k = np.concatenate(self.sample)
+        order = np.argsort(k, kind="stable")
+        self.k = k[order]
+        self.t_ns = np.concatenate(self.sim_time_ns)[order]
+        self.values = np.concatenate(self.scalars)[order] if self.scalars else None
+        assert (np.diff(self.k) > 0).all(), "one row per sample at most"
+        return self
+
+
+def _read(path) -> dict[str, Entity]:
+    entities: dict[str, Entity] = defaultdict(Entity)
     for chunk in rr_chunk.RrdReader(str(path)).stream():
         if not chunk.is_static:
-            rows[chunk.entity_path] += chunk.num_rows
-    return rows
+            assert set(chunk.timeline_names) == {"sample", "sim_time"}, chunk.entity_path
+            entities[chunk.entity_path].add(chunk.to_record_batch())
+    return {p: e.done() for p, e in entities.items()}
 
 
-def test_rerun_save_records_every_sample_and_every_event(tmp_path, monkeypatch):
-    monkeypatch.setenv("HOME", str(tmp_path))        # no Rerun settings in the real home
-    rrd = tmp_path / "run.rrd"
-    res = cli("run", "--set", "run.duration_s=2", "--rerun-save", str(rrd), "--quiet",
-              "--json", str(tmp_path / "r.json"), "--trace", str(tmp_path / "r.npz"))
-    rep, trace = load_run(tmp_path, "r")
-    rows = _rows(rrd)
-    samples = rep["samples"][0]
-    for j in (1, 2):
-        for name in ("q", "x_d", "e_p", "e_nu", "tau", "w", "w_hat", "w_err"):
-            assert rows[f"/joint/{j}/{name}"] == samples, name
-        for name in ("etm_p", "etm_nu"):
-            assert rows[f"/events/{name}/{j}"] == rep["triggers"][name]["events"][j - 1]
-    for link in ("measurement", "estimate", "sample", "command"):
-        assert rows[f"/links/{link}/sent"] == samples
-        assert rows[f"/links/{link}/baseline"] == samples
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("monitor")
+    rrd, counts = tmp / "run.rrd", tmp / "counts.json"
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("HOME", str(tmp))        # no Rerun settings in the real home
+        cli("run", "--set", "run.duration_s=2", "--rerun-save", str(rrd), "--quiet",
+            "--counts-json", str(counts), "--json", str(tmp / "r.json"),
+            "--trace", str(tmp / "r.npz"))
+    rep, trace = load_run(tmp, "r")
+    return rep, trace, _read(rrd), json.loads(counts.read_text())
+
+
+def _on_both_timelines(e: Entity, ks: np.ndarray) -> None:
+    assert e.k.tolist() == ks.tolist()
+    assert (e.t_ns == ks * H_NS).all(), "sim_time is k h"
+
+
+@pytest.mark.parametrize("name", ["q", "x_d", "e_p", "e_nu", "tau", "w", "w_hat"])
+def test_every_sample_of_every_joint_is_recorded_exactly(recorded, name):
+    _, trace, entities, _ = recorded
+    ks = np.arange(len(trace["t"]))
+    for j in range(trace[name].shape[1]):
+        e = entities[f"/joint/{j + 1}/{name}"]
+        _on_both_timelines(e, ks)
+        assert e.values is not None
+        assert e.values.tobytes() == np.ascontiguousarray(trace[name][:, j]).tobytes(), \
+            f"{name} of joint {j + 1} differs at {np.flatnonzero(e.values != trace[name][:, j])[:3]}"
+
+
+def test_the_estimation_error_is_w_minus_w_hat_of_the_same_sample(recorded):
+    _, trace, entities, _ = recorded
+    ks = np.arange(len(trace["t"]))
+    for j in range(trace["w"].shape[1]):
+        e = entities[f"/joint/{j + 1}/w_err"]
+        _on_both_timelines(e, ks)
+        assert (e.values == np.abs(trace["w"][:, j] - trace["w_hat"][:, j])).all()
+
+
+@pytest.mark.parametrize("name", ["etm_p", "etm_nu"])
+def test_every_event_is_recorded_at_its_sample_with_the_time_since_the_last(recorded, name):
+    rep, trace, entities, _ = recorded
+    for j in range(trace[name].shape[1]):
+        fired = np.flatnonzero(trace[name][:, j])
+        assert len(fired) == rep["triggers"][name]["events"][j] > 1
+        e = entities[f"/events/{name}/{j + 1}"]
+        _on_both_timelines(e, fired)
+        assert e.values is not None
+        assert e.values[0] == 0.0 and (e.values[1:] == np.diff(fired) * 1e-3).all()
+
+
+def test_the_message_counts_follow_the_run(recorded):
+    rep, trace, entities, _ = recorded
+    ks = np.arange(len(trace["t"]))
+    n = trace["q"].shape[1]
+    events = (trace["etm_p"] | trace["etm_nu"]).sum(axis=1)
+    # at the measurement of k: k + 1 measurements and the samples of 0..k-1 heard
+    want = {"measurement": ks + 1, "sample": np.concatenate([[0], np.cumsum(events)[:-1]])}
+    for link in LINKS:
+        for name in ("sent", "baseline"):
+            _on_both_timelines(entities[f"/links/{link}/{name}"], ks)
+        base = entities[f"/links/{link}/baseline"].values
+        assert (base == (ks + 1) * (1 if link in ("measurement", "estimate") else n)).all()
+        if link in want:   # the others' order against the measurement is not fixed
+            assert (entities[f"/links/{link}/sent"].values == want[link]).all(), link
     for path in ("/arm/links", "/arm/joints", "/arm/tip_path", "/arm/desired_tip"):
-        assert rows[path] == samples
-    # the monitor's own recount agrees with the nodes' counters, link by link
-    table = [line for line in res.stdout.splitlines()
-             if line.split()[:1] in (["measurement"], ["estimate"], ["sample"], ["command"])]
-    assert len(table) == 4 and all(line.endswith("yes") for line in table), res.stdout
-    # and listening changed nothing
+        _on_both_timelines(entities[path], ks)
+
+
+def test_the_monitors_own_counts_equal_the_nodes_counters(recorded):
+    rep, _, _, counts = recorded
+    assert counts["report_heard"] and counts["agree"]
+    for link in LINKS:
+        sent = rep["links"][link]
+        assert counts["links"][link] == {
+            "heard_messages": sent["sent_messages"], "heard_bytes": sent["sent_bytes"],
+            "sent_messages": sent["sent_messages"], "sent_bytes": sent["sent_bytes"],
+            "agree": True}, link
+
+
+def test_listening_changes_nothing(recorded):
+    _, trace, _, _ = recorded
     assert_bitwise_equal(run_memory(config.load(None, ["run.duration_s=2"])).trace, trace)
