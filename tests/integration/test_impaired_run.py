@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from etc_cosim import config
+from etc_cosim.shell import wiring
 from etc_cosim.shell.reference import run_memory
 from tests.helpers import assert_bitwise_equal, cli, counters, load_run
 
@@ -30,30 +32,46 @@ def test_a_different_seed_gives_a_different_run(impaired):
     assert not (other.trace["tau"] == impaired.trace["tau"]).all()
 
 
-def test_the_ledger_adds_up_on_every_link(impaired):
-    rep = impaired.report
+def test_the_ledger_matches_an_independent_replay_of_the_impairments(impaired):
+    """Loss and duplication are keyed decisions per (link, joint, seq): a fresh model of each
+    link, asked about every message that was sent, predicts the ledger."""
+    rep, sc = impaired.report, config.load(None, [*IMPAIRED, "run.duration_s=5"])
+    models = wiring.impairments(sc, ("sample", "command"))
     fired = (impaired.trace["etm_p"] | impaired.trace["etm_nu"]).sum(axis=0).tolist()
+    samples, commands = (rep["links"][lk]["per_joint"] for lk in ("sample", "command"))
+    for j, (s, c) in enumerate(zip(samples, commands, strict=True)):
+        assert s["baseline_messages"] == c["baseline_messages"] == rep["samples"][j]
+        assert s["sent_messages"] == fired[j], "one sample per sample time with an event"
+        delivered = [q for q in range(fired[j]) if not models["sample"].lost(j, q)]
+        assert s["lost_messages"] == fired[j] - len(delivered)
+        assert s["received_messages"] == len(delivered)
+        assert s["duplicated_messages"] == sum(models["sample"].copies(j, q) == 2
+                                               for q in delivered)
+        # every delivered sample is answered by a command with its seq
+        assert c["sent_messages"] == len(delivered)
+        arrived = [q for q in delivered if not models["command"].lost(j, q)]
+        assert c["lost_messages"] == len(delivered) - len(arrived)
+        assert c["received_messages"] == len(arrived)
+        assert c["duplicated_messages"] == sum(models["command"].copies(j, q) == 2
+                                               for q in arrived)
     for name in ("sample", "command"):
         link = rep["links"][name]
         assert link["lost_messages"] > 0 and link["duplicated_messages"] > 0, name
-        for p in link["per_joint"]:
-            # sent = delivered + lost in transit; suppressed + sent = the periodic baseline
-            assert p["sent_messages"] == p["received_messages"] + p["lost_messages"]
-            suppressed = p["baseline_messages"] - p["sent_messages"]
-            assert suppressed + p["sent_messages"] == rep["samples"][0]
         assert link["rejected"] == {}, "duplicates are counted apart from rejections"
-    samples = rep["links"]["sample"]["per_joint"]
-    assert [p["sent_messages"] for p in samples] == fired
-    # every delivered sample is answered by a command: the command link sends what arrived
-    commands = rep["links"]["command"]["per_joint"]
-    assert ([p["sent_messages"] for p in commands] == [p["received_messages"] for p in samples])
     assert rep["plant"]["late_commands"] > 0
 
 
 def test_loss_and_delay_cost_tracking_but_the_run_completes(impaired):
     clean = run_memory(config.load(None, ["run.duration_s=5"]))
     assert len(impaired.trace["t"]) == len(clean.trace["t"]) == 5000
-    assert not (impaired.trace["q"] == clean.trace["q"]).all()
+
+    def rms_after_1s(trace) -> np.ndarray:
+        e = trace["e_p"][trace["t"] >= 1.0]
+        return np.sqrt((e ** 2).mean(axis=0))
+
+    worse = rms_after_1s(impaired.trace) / rms_after_1s(clean.trace)
+    assert (worse > 1.0).all(), f"rms |e_p| over [1, 5] s, impaired / clean: {worse}"
+    assert np.abs(impaired.trace["e_p"][-1]).max() < 0.02, "still tracking at 5 s"
 
 
 def test_zenoh_equals_memory_bit_for_bit_under_impairments(tmp_path):

@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 
 from etc_cosim import config
+from etc_cosim.core.laws import phi, trigger
+from etc_cosim.shell import wiring
 from etc_cosim.shell.launch import ETC_COSIM
 from etc_cosim.shell.reference import run_memory
 
@@ -35,10 +37,34 @@ def test_tracks_to_1e_3_rad_and_estimates_w_to_1e_7(run, request):
     assert max(rep["observer"]["max_abs_error_after_5s"]) <= 1e-7
 
 
-def test_gated_link_messages_equal_trigger_events_joint_by_joint(paper):
-    events = paper.report["triggers"]["any"]["events"]
-    fired = paper.trace["etm_p"] | paper.trace["etm_nu"]
-    assert events == fired.sum(axis=0).tolist()
+def _replay_triggers(trace, sc) -> tuple[np.ndarray, np.ndarray]:
+    """ETM-p (28)-(29) and ETM-nu (38)-(39) recomputed from the logged errors alone: per joint,
+    fire when Y(phi(e) - phi(e at the last event)) >= 0, both at t = 0."""
+    gp, gv = wiring.position_gains(sc), wiring.velocity_gains(sc)
+    e_p, e_nu = trace["e_p"].tolist(), trace["e_nu"].tolist()
+    n = len(e_p[0])
+    fired_p = np.zeros((len(e_p), n), dtype=bool)
+    fired_nu = np.zeros_like(fired_p)
+    for j in range(n):
+        held_p = held_nu = 0.0
+        rho_p, rho_nu = sc.trigger.rho_p[j], sc.trigger.rho_nu[j]
+        for k in range(len(e_p)):
+            ep, env = e_p[k][j], e_nu[k][j]
+            if k == 0 or trigger(phi(ep, gp) - held_p, ep, rho_p, gp) >= 0.0:
+                fired_p[k, j], held_p = True, phi(ep, gp)
+            if k == 0 or trigger(phi(env, gv) - held_nu, env, rho_nu, gv) >= 0.0:
+                fired_nu[k, j], held_nu = True, phi(env, gv)
+    return fired_p, fired_nu
+
+
+def test_events_and_gated_messages_equal_an_independent_replay_of_the_triggers(paper):
+    fired_p, fired_nu = _replay_triggers(paper.trace, config.load())
+    assert (fired_p == paper.trace["etm_p"]).all() and (fired_nu == paper.trace["etm_nu"]).all()
+    tr = paper.report["triggers"]
+    assert tr["etm_p"]["events"] == fired_p.sum(axis=0).tolist()
+    assert tr["etm_nu"]["events"] == fired_nu.sum(axis=0).tolist()
+    events = (fired_p | fired_nu).sum(axis=0).tolist()
+    assert tr["any"]["events"] == events
     for link in ("sample", "command"):
         per = paper.report["links"][link]["per_joint"]
         assert [p["sent_messages"] for p in per] == events

@@ -353,11 +353,9 @@ def test_a_wrong_kind_is_rejected(link):
         assert reject(link, d) == "kind", kind
 
 
-@pytest.mark.parametrize("encoded_as", LINKS)
-@pytest.mark.parametrize("decoded_as", LINKS)
+@pytest.mark.parametrize(("encoded_as", "decoded_as"),
+                         [(a, b) for a in LINKS for b in LINKS if a != b])
 def test_a_message_on_the_wrong_link_is_rejected(encoded_as, decoded_as):
-    if encoded_as == decoded_as:
-        return
     payload = Codec(RUN, N).encode(VALID[encoded_as])
     with pytest.raises(SchemaError) as info:
         Codec(RUN, N).decode(decoded_as, payload, KEY_JOINT[decoded_as])
@@ -444,10 +442,22 @@ def _padded(codec: Codec, link: str, size: int) -> bytes:
     raise AssertionError(f"cannot pad to {size} bytes")
 
 
+@pytest.mark.parametrize("n", [1, 2, 3, 6, 12, 24, 48])
+def test_the_largest_message_of_every_link_is_within_max_bytes(n):
+    """Every field at its widest in msgpack: indices of 2**64 - 1 and float64 values."""
+    codec, big, x = Codec(RUN, n), 2**64 - 1, -math.pi
+    v = (x,) * n
+    for msg in (Measurement(big, x, v, v, v, v), Estimate(big, v),
+                Sample(big, big, n - 1, x, x, x, True, True), Command(big, big, n - 1, x, x)):
+        payload = codec.encode(msg)
+        assert len(payload) <= codec.max_bytes, (type(msg).__name__, len(payload))
+        assert canon(codec.decode(LINK_OF[type(msg)], payload, n - 1 if joint_of(msg) is not None
+                                  else None)) == canon(msg)
+
+
 @pytest.mark.parametrize("link", LINKS)
 def test_oversize_starts_just_above_max_bytes(link):
     codec = Codec(RUN, N)
-    assert codec.max_bytes == 256 + 48 * N
     with pytest.raises(SchemaError) as info:
         codec.decode(link, _padded(codec, link, codec.max_bytes), KEY_JOINT[link])
     assert info.value.reason == "fields"  # parsed: the pad is an unknown key

@@ -111,12 +111,6 @@ def test_trigger_is_negative_at_z_zero_for_every_error(e, r, g):
 
 
 @FAST
-@given(error, rho, gains)
-def test_trigger_of_phi_minus_itself_never_fires(e, r, g):
-    assert trigger(phi(e, g) - phi(e, g), e, r, g) < 0.0
-
-
-@FAST
 @given(st.floats(-10.0, 10.0), rho, gains, st.floats(1e3, 1e6), st.sampled_from([1.0, -1.0]))
 def test_trigger_is_positive_at_huge_z(e, r, g, z, sign):
     assert trigger(sign * z, e, r, g) > 0.0
