@@ -82,8 +82,9 @@ def test_every_sample_of_every_joint_is_recorded_exactly(recorded, name):
         e = entities[f"/joint/{j + 1}/{name}"]
         _on_both_timelines(e, ks)
         assert e.values is not None
-        assert e.values.tobytes() == np.ascontiguousarray(trace[name][:, j]).tobytes(), \
-            f"{name} of joint {j + 1} differs at {np.flatnonzero(e.values != trace[name][:, j])[:3]}"
+        want = np.ascontiguousarray(trace[name][:, j])
+        assert e.values.tobytes() == want.tobytes(), \
+            f"{name} of joint {j + 1} differs at {np.flatnonzero(e.values != want)[:3]}"
 
 
 def test_the_estimation_error_is_w_minus_w_hat_of_the_same_sample(recorded):
@@ -108,7 +109,7 @@ def test_every_event_is_recorded_at_its_sample_with_the_time_since_the_last(reco
 
 
 def test_the_message_counts_follow_the_run(recorded):
-    rep, trace, entities, _ = recorded
+    _, trace, entities, _ = recorded
     ks = np.arange(len(trace["t"]))
     n = trace["q"].shape[1]
     events = (trace["etm_p"] | trace["etm_nu"]).sum(axis=1)
