@@ -80,3 +80,59 @@ def wait_for_token(router: Router, run_id: str, node: str, present: bool = True,
     while (node in tokens(router, run_id)) != present:
         assert time.monotonic() < deadline, f"{node} token on {run_id}: wanted {present}"
         time.sleep(0.05)
+
+
+class Procs:
+    """The processes a test starts; the fixture `procs` kills whatever is left, by PID."""
+
+    def __init__(self) -> None:
+        self.started: list[subprocess.Popen] = []
+
+    def start(self, args: list[str], **kw) -> subprocess.Popen:
+        p = subprocess.Popen(args, **kw)
+        self.started.append(p)
+        return p
+
+    def role(self, name: str, router: Router, *args: str, **kw) -> subprocess.Popen:
+        """A role process connected to `router`."""
+        return self.start([*CLI, name, "--connect", router.endpoint, *args], **kw)
+
+    def stop_all(self) -> None:
+        for p in self.started:
+            if p.poll() is None:
+                p.kill()            # SIGKILL ends a stopped (SIGSTOP) process too
+            p.wait(timeout=30)
+
+
+def _wait(cond, timeout_s: float, what: str) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not cond():
+        assert time.monotonic() < deadline, f"gave up after {timeout_s:g} s: {what}"
+        time.sleep(0.01)
+
+
+def wait_for_subscriber(router: Router, key: str, timeout_s: float = 60) -> None:
+    """Block until the router knows of a subscriber on `key` (a publisher of ours matches it)."""
+    from etc_cosim.wire.transport import NetConfig, open_session
+
+    with open_session(NetConfig("client", (), (router.endpoint,))) as s:
+        pub = s.declare_publisher(key)
+        _wait(lambda: pub.matching_status.matching, timeout_s, f"a subscriber on {key}")
+        pub.undeclare()
+
+
+def wait_for_samples(router: Router, run_id: str, count: int, timeout_s: float = 60) -> None:
+    """Block until the plant of `run_id` has published `count` more measurements: the run is
+    under way and advancing."""
+    from etc_cosim.wire.keys import Keys
+    from etc_cosim.wire.transport import NetConfig, open_session
+
+    heard = [0]
+
+    def on(_sample) -> None:
+        heard[0] += 1
+
+    with open_session(NetConfig("client", (), (router.endpoint,))) as s:
+        sub = s.declare_subscriber(Keys(run_id, 0).measurement, on)
+        _wait(lambda: heard[0] >= count, timeout_s, f"{count} samples of {run_id}")
+        sub.undeclare()

@@ -11,35 +11,27 @@ import time
 import numpy as np
 import pytest
 
-from tests.helpers import role as _role
-from tests.helpers import wait_for_token as _wait_for
+from tests.helpers import wait_for_samples
 
 
 @pytest.mark.parametrize("policy", ["hold", "gravity"])
-def test_a_killed_controller_is_replaced_and_the_run_recovers(tmp_path, router, policy):
+def test_a_killed_controller_is_replaced_and_the_run_recovers(tmp_path, router, procs, policy):
     run_id = f"kill-{policy}"
     common = ("--run-id", run_id, "--set", "run.duration_s=30",
               "--set", f'control.on_controller_loss="{policy}"')
-    observer = _role("observer", router, *common)
-    first = _role("controller", router, *common)
-    plant = _role("plant", router, *common, "--json", str(tmp_path / "k.json"),
-                  "--trace", str(tmp_path / "k.npz"),
-                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    second = None
-    try:
-        _wait_for(router, run_id, "plant")
-        time.sleep(0.5)
-        killed_at = time.time()
-        first.send_signal(signal.SIGKILL)
-        first.wait(timeout=10)
-        second = _role("controller", router, *common)
-        out, err = plant.communicate(timeout=300)
-        assert plant.returncode == 0, err
-        assert second.wait(timeout=30) == 0 and observer.wait(timeout=30) == 0
-    finally:
-        for p in (plant, observer, first, second):
-            if p is not None and p.poll() is None:
-                p.kill()
+    observer = procs.role("observer", router, *common)
+    first = procs.role("controller", router, *common)
+    plant = procs.role("plant", router, *common, "--json", str(tmp_path / "k.json"),
+                       "--trace", str(tmp_path / "k.npz"),
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_for_samples(router, run_id, 500)          # well under way
+    killed_at = time.time()
+    first.send_signal(signal.SIGKILL)
+    first.wait(timeout=10)
+    second = procs.role("controller", router, *common)
+    out, err = plant.communicate(timeout=300)
+    assert plant.returncode == 0, err
+    assert second.wait(timeout=30) == 0 and observer.wait(timeout=30) == 0
     rep = json.loads((tmp_path / "k.json").read_text())
     events = rep["faults"]["events"]
     assert [e["event"] for e in events] == ["left", "came back"], events
@@ -57,28 +49,19 @@ def test_a_killed_controller_is_replaced_and_the_run_recovers(tmp_path, router, 
     assert e_p[-1].max() < 0.2 * worst, "tracking recovers after the resync"
 
 
-def test_a_hung_controller_is_declared_gone_within_the_lease(tmp_path, router):
+def test_a_hung_controller_is_declared_gone_within_the_lease(tmp_path, router, procs):
     run_id = "hung"
     lease_ms = 1000
     common = ("--run-id", run_id, "--set", "run.duration_s=30", "--lease-ms", str(lease_ms))
-    observer = _role("observer", router, *common)
-    controller = _role("controller", router, *common)
-    plant = _role("plant", router, *common, "--json", str(tmp_path / "h.json"), "--quiet",
-                  stderr=subprocess.PIPE, text=True)
-    try:
-        _wait_for(router, run_id, "plant")
-        time.sleep(0.5)
-        stopped_at = time.time()
-        controller.send_signal(signal.SIGSTOP)
-        _, err = plant.communicate(timeout=300)
-        assert plant.returncode == 0, err
-    finally:
-        controller.send_signal(signal.SIGCONT)
-        controller.kill()
-        controller.wait(timeout=10)
-        observer.wait(timeout=30)
-        if plant.poll() is None:
-            plant.kill()
+    procs.role("observer", router, *common)
+    controller = procs.role("controller", router, *common)
+    plant = procs.role("plant", router, *common, "--json", str(tmp_path / "h.json"), "--quiet",
+                       stderr=subprocess.PIPE, text=True)
+    wait_for_samples(router, run_id, 500)
+    stopped_at = time.time()
+    controller.send_signal(signal.SIGSTOP)         # the fixture kills it, stopped or not
+    _, err = plant.communicate(timeout=300)
+    assert plant.returncode == 0, err
     rep = json.loads((tmp_path / "h.json").read_text())
     left = rep["faults"]["events"][0]
     assert left["node"] == "controller" and left["event"] == "left"
@@ -86,19 +69,18 @@ def test_a_hung_controller_is_declared_gone_within_the_lease(tmp_path, router):
     assert rep["samples"] == [30_000, 30_000]
 
 
-def test_a_lost_observer_leaves_the_servo_on_its_last_estimate_and_is_flagged(tmp_path, router):
+def test_a_lost_observer_leaves_the_servo_on_its_last_estimate_and_is_flagged(tmp_path, router,
+                                                                             procs):
     common = ("--run-id", "no-observer", "--set", "run.duration_s=20")
-    observer = _role("observer", router, *common)
-    controller = _role("controller", router, *common)
-    plant = _role("plant", router, *common, "--json", str(tmp_path / "o.json"),
-                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    _wait_for(router, "no-observer", "plant")
-    time.sleep(0.5)
+    observer = procs.role("observer", router, *common)
+    controller = procs.role("controller", router, *common)
+    plant = procs.role("plant", router, *common, "--json", str(tmp_path / "o.json"),
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_for_samples(router, "no-observer", 500)
     observer.send_signal(signal.SIGKILL)
     out, err = plant.communicate(timeout=300)
     assert plant.returncode == 0, err
     assert controller.wait(timeout=30) == 0
-    observer.wait(timeout=10)
     rep = json.loads((tmp_path / "o.json").read_text())
     assert rep["faults"]["events"][0]["node"] == "observer"
     assert rep["plant"]["estimates_missing"] > 0
@@ -106,13 +88,13 @@ def test_a_lost_observer_leaves_the_servo_on_its_last_estimate_and_is_flagged(tm
     assert "the observer left at sample" in out and "without an estimate" in out
 
 
-def test_when_the_plant_vanishes_observer_and_controller_exit_with_a_clear_message(router):
+def test_when_the_plant_vanishes_observer_and_controller_exit_with_a_clear_message(router,
+                                                                                 procs):
     common = ("--run-id", "no-plant", "--set", "run.duration_s=40")
-    others = [_role(r, router, *common, stderr=subprocess.PIPE, text=True)
+    others = [procs.role(r, router, *common, stderr=subprocess.PIPE, text=True)
               for r in ("observer", "controller")]
-    plant = _role("plant", router, *common, "--quiet")
-    _wait_for(router, "no-plant", "plant")
-    time.sleep(0.3)
+    plant = procs.role("plant", router, *common, "--quiet")
+    wait_for_samples(router, "no-plant", 200)
     plant.send_signal(signal.SIGKILL)
     plant.wait(timeout=10)
     for p in others:
@@ -121,21 +103,19 @@ def test_when_the_plant_vanishes_observer_and_controller_exit_with_a_clear_messa
         assert "the plant left etc/no-plant without ending the run" in err
 
 
-def test_a_peer_that_stops_answering_ends_the_lockstep_with_a_clear_error(tmp_path, router):
+def test_a_peer_that_stops_answering_ends_the_lockstep_with_a_clear_error(tmp_path, router,
+                                                                         procs):
     common = ("--run-id", "silent", "--set", "run.duration_s=40")
-    observer = _role("observer", router, *common)
-    controller = _role("controller", router, *common)
-    plant = _role("plant", router, *common, "--timeout-s", "2", "--json",
-                  str(tmp_path / "s.json"), "--quiet", stderr=subprocess.PIPE, text=True)
-    try:
-        _wait_for(router, "silent", "plant")
-        time.sleep(0.3)
-        observer.send_signal(signal.SIGSTOP)     # alive (within its 10 s lease) but silent
-        t0 = time.monotonic()
-        _, err = plant.communicate(timeout=60)
-        waited = time.monotonic() - t0
-    finally:
-        observer.send_signal(signal.SIGCONT)
+    observer = procs.role("observer", router, *common)
+    controller = procs.role("controller", router, *common)
+    plant = procs.role("plant", router, *common, "--timeout-s", "2", "--json",
+                       str(tmp_path / "s.json"), "--quiet", stderr=subprocess.PIPE, text=True)
+    wait_for_samples(router, "silent", 200)
+    observer.send_signal(signal.SIGSTOP)     # alive (within its 10 s lease) but silent
+    t0 = time.monotonic()
+    _, err = plant.communicate(timeout=60)
+    waited = time.monotonic() - t0
+    observer.send_signal(signal.SIGCONT)
     assert plant.returncode == 1
     assert "no answer for 2 s at sample" in err and "waiting for the estimate" in err
     assert waited < 8, "the timeout, not the lease, ended it"

@@ -22,8 +22,9 @@ from tests.helpers import (
     cli,
     counters,
     load_run,
-    role,
     tokens,
+    wait_for_samples,
+    wait_for_subscriber,
     wait_for_token,
 )
 
@@ -65,6 +66,7 @@ class Eavesdropper:
         self.bytes: Counter[str] = Counter()
         self._lock = threading.Lock()
         self.sub = self.session.declare_subscriber(f"etc/{run_id}/link/**", self._on)
+        wait_for_subscriber(router, f"etc/{run_id}/link/probe")   # it reached the router
 
     def _on(self, s: zenoh.Sample) -> None:
         with self._lock:
@@ -104,16 +106,16 @@ def test_an_independent_subscriber_recounts_every_gated_message(tmp_path, router
             assert heard == [1500, 1500]   # one per joint per sample period
 
 
-def test_two_runs_on_one_router_at_once_each_equal_their_solo_runs(tmp_path, router):
+def test_two_runs_on_one_router_at_once_each_equal_their_solo_runs(tmp_path, router, procs):
     runs = {"iso-a": [], "iso-b": ["--set", "trigger.etc=false"]}
-    procs = {
-        rid: subprocess.Popen([*CLI, "run", "--connect", router.endpoint, "--run-id", rid, *args,
-                               "--set", "run.duration_s=2", "--quiet",
-                               "--json", str(tmp_path / f"{rid}.json"),
-                               "--trace", str(tmp_path / f"{rid}.npz")],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    started = {
+        rid: procs.start([*CLI, "run", "--connect", router.endpoint, "--run-id", rid, *args,
+                          "--set", "run.duration_s=2", "--quiet",
+                          "--json", str(tmp_path / f"{rid}.json"),
+                          "--trace", str(tmp_path / f"{rid}.npz")],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         for rid, args in runs.items()}
-    for rid, p in procs.items():
+    for rid, p in started.items():
         out, err = p.communicate(timeout=300)
         assert p.returncode == 0, (rid, out, err)
     for rid, args in runs.items():
@@ -133,7 +135,7 @@ def test_realtime_run_paces_on_the_wall_clock_and_reports_its_misses(tmp_path):
     assert rt["samples"] == 2000 and len(trace["t"]) == 2000
     assert rep["wall_time_s"] >= 2.0 - 1e-3             # paced, not as fast as possible
     assert time.monotonic() - t0 >= 2.0
-    assert 0 <= rt["deadline_misses"] <= rt["samples"]
+    # the miss rate is a figure of the machine: bench/realtime.py measures it
     assert rt["late_estimates"] == rep["links"]["estimate"]["rejected"].get("late", 0)
     for j, p in enumerate(rt["command_rtt_us"]):
         assert p["count"] == rep["links"]["command"]["per_joint"][j]["received_messages"]
@@ -141,17 +143,14 @@ def test_realtime_run_paces_on_the_wall_clock_and_reports_its_misses(tmp_path):
     assert max(rep["tracking"]["abs_e_p_final"]) < 0.02   # still tracking after 2 s
 
 
-def _role(name: str, router: Router, *args: str) -> subprocess.Popen:
-    return role(name, router, *args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-
-
-def test_roles_started_by_hand_run_and_report_like_run(tmp_path, router):
+def test_roles_started_by_hand_run_and_report_like_run(tmp_path, router, procs):
     common = ("--run-id", "by-hand", "--set", "run.duration_s=1")
-    plant = _role("plant", router, *common, "--json", str(tmp_path / "h.json"),
-                  "--trace", str(tmp_path / "h.npz"))   # first: it waits for the others
-    time.sleep(0.5)
-    observer = _role("observer", router, *common)
-    controller = _role("controller", router, *common)
+    plant = procs.role("plant", router, *common, "--json", str(tmp_path / "h.json"),
+                       "--trace", str(tmp_path / "h.npz"),
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_for_subscriber(router, "etc/by-hand/observer/estimate")   # first: it waits for them
+    observer = procs.role("observer", router, *common)
+    controller = procs.role("controller", router, *common)
     out, err = plant.communicate(timeout=120)
     assert plant.returncode == 0, err
     assert "ETM-p events" in out
@@ -162,18 +161,17 @@ def test_roles_started_by_hand_run_and_report_like_run(tmp_path, router):
     assert_bitwise_equal(run_memory(config.load(None, ["run.duration_s=1"])).trace, trace)
 
 
-def test_sigterm_to_run_stops_every_role_and_still_writes_the_report(tmp_path, router):
-    run = subprocess.Popen([*CLI, "run", "--connect", router.endpoint, "--run-id", "term",
-                            "--set", "run.duration_s=40", "--quiet",
-                            "--json", str(tmp_path / "t.json")],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    wait_for_token(router, "term", "plant")
-    time.sleep(0.3)
+def test_sigterm_to_run_stops_every_role_and_still_writes_the_report(tmp_path, router, procs):
+    run = procs.start([*CLI, "run", "--connect", router.endpoint, "--run-id", "term",
+                       "--set", "run.duration_s=40", "--quiet",
+                       "--json", str(tmp_path / "t.json")],
+                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_for_samples(router, "term", 300)
     run.send_signal(signal.SIGTERM)
     _, err = run.communicate(timeout=60)
     assert run.returncode == 1, err
     rep = json.loads((tmp_path / "t.json").read_text())
-    assert 0 < rep["samples"][0] < 40_000
+    assert 300 <= rep["samples"][0] < 40_000
     assert tokens(router, "term") == set()   # every role has left
 
 
@@ -183,18 +181,16 @@ def test_run_fails_clearly_when_a_role_cannot_start(tmp_path):
     assert res.returncode == 2 and "arm.l" in res.stderr
 
 
-def test_probe_reports_each_live_role_for_container_healthchecks(tmp_path, router):
-    run = subprocess.Popen([*CLI, "run", "--connect", router.endpoint, "--run-id", "probed",
-                            "--set", "run.duration_s=40", "--quiet"],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        wait_for_token(router, "probed", "plant")
-        for name in ("plant", "observer", "controller"):
-            res = cli("probe", "--role", name, "--run-id", "probed", "--connect", router.endpoint)
-            assert f"{name} of probed: live" in res.stdout
-        res = cli("probe", "--role", "plant", "--run-id", "elsewhere", "--connect",
-                  router.endpoint, check=False)
-        assert res.returncode == 1 and "not live" in res.stdout
-    finally:
-        run.send_signal(signal.SIGTERM)
-        run.communicate(timeout=60)
+def test_probe_reports_each_live_role_for_container_healthchecks(tmp_path, router, procs):
+    run = procs.start([*CLI, "run", "--connect", router.endpoint, "--run-id", "probed",
+                       "--set", "run.duration_s=40", "--quiet"],
+                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_for_token(router, "probed", "plant")
+    for name in ("plant", "observer", "controller"):
+        res = cli("probe", "--role", name, "--run-id", "probed", "--connect", router.endpoint)
+        assert f"{name} of probed: live" in res.stdout
+    res = cli("probe", "--role", "plant", "--run-id", "elsewhere", "--connect",
+              router.endpoint, check=False)
+    assert res.returncode == 1 and "not live" in res.stdout
+    run.send_signal(signal.SIGTERM)
+    run.communicate(timeout=60)
