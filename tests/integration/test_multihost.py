@@ -34,9 +34,14 @@ LINKS = [("robot", f"vr{TAG}", "10.231.1.2", f"vfr{TAG}", "10.231.1.1"),
 PORT = 7447
 DURATION = "3"
 
+# Only Linux has network namespaces, and only root may create them. As root on Linux (CI runs
+# as root) nothing excuses this test: a missing `ip` or a refused namespace fails it.
+IS_LINUX = sys.platform == "linux"
 pytestmark = pytest.mark.skipif(
-    sys.platform != "linux" or os.geteuid() != 0 or shutil.which("ip") is None,
-    reason="needs Linux, root and iproute2 to create network namespaces")
+    not IS_LINUX or os.geteuid() != 0,
+    reason=("skipped: needs Linux network namespaces" if not IS_LINUX else
+            f"skipped: needs root to create network namespaces (running as uid {os.geteuid()}); "
+            "as root, as in CI, it runs and cannot skip"))
 
 
 def _ip(*args: str) -> None:
@@ -45,6 +50,8 @@ def _ip(*args: str) -> None:
 
 @pytest.fixture(scope="module")
 def hosts():
+    if shutil.which("ip") is None:
+        pytest.fail("running as root on Linux, the three-host test must run: install iproute2")
     try:
         for ns in NS.values():
             _ip("netns", "add", ns)
