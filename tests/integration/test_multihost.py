@@ -39,8 +39,8 @@ DURATION = "3"
 IS_LINUX = sys.platform == "linux"
 pytestmark = pytest.mark.skipif(
     not IS_LINUX or os.geteuid() != 0,
-    reason=("skipped: needs Linux network namespaces" if not IS_LINUX else
-            f"skipped: needs root to create network namespaces (running as uid {os.geteuid()}); "
+    reason=("needs Linux network namespaces" if not IS_LINUX else
+            f"needs root to create network namespaces (running as uid {os.geteuid()}); "
             "as root, as in CI, it runs and cannot skip"))
 
 
