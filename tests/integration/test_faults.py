@@ -24,7 +24,7 @@ def test_a_killed_controller_is_replaced_and_the_run_recovers(tmp_path, router, 
     plant = procs.role("plant", router, *common, "--json", str(tmp_path / "k.json"),
                        "--trace", str(tmp_path / "k.npz"),
                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    wait_for_samples(router, run_id, 500)          # well under way
+    wait_for_samples(router, run_id, 200)          # under way
     killed_at = time.time()
     first.send_signal(signal.SIGKILL)
     first.wait(timeout=10)
@@ -57,7 +57,7 @@ def test_a_hung_controller_is_declared_gone_within_the_lease(tmp_path, router, p
     controller = procs.role("controller", router, *common)
     plant = procs.role("plant", router, *common, "--json", str(tmp_path / "h.json"), "--quiet",
                        stderr=subprocess.PIPE, text=True)
-    wait_for_samples(router, run_id, 500)
+    wait_for_samples(router, run_id, 200)
     stopped_at = time.time()
     controller.send_signal(signal.SIGSTOP)         # the fixture kills it, stopped or not
     _, err = plant.communicate(timeout=300)
@@ -76,7 +76,7 @@ def test_a_lost_observer_leaves_the_servo_on_its_last_estimate_and_is_flagged(tm
     controller = procs.role("controller", router, *common)
     plant = procs.role("plant", router, *common, "--json", str(tmp_path / "o.json"),
                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    wait_for_samples(router, "no-observer", 500)
+    wait_for_samples(router, "no-observer", 200)
     observer.send_signal(signal.SIGKILL)
     out, err = plant.communicate(timeout=300)
     assert plant.returncode == 0, err

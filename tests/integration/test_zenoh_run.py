@@ -136,7 +136,12 @@ def test_realtime_run_paces_on_the_wall_clock_and_reports_its_misses(tmp_path):
     assert rep["wall_time_s"] >= 2.0 - 1e-3             # paced, not as fast as possible
     assert time.monotonic() - t0 >= 2.0
     # the miss rate is a figure of the machine: bench/realtime.py measures it
-    assert rt["late_estimates"] == rep["links"]["estimate"]["rejected"].get("late", 0)
+    # every sample was servoed with its own estimate or counted late; a late one is refused as
+    # such if it arrives before the end (under load the observer may still be behind then)
+    est = rep["links"]["estimate"]
+    assert est["received_messages"] + rt["late_estimates"] == rt["samples"]
+    assert est["rejected"].get("late", 0) <= rt["late_estimates"]
+    assert est["sent_messages"] >= est["received_messages"] + est["rejected"].get("late", 0)
     for j, p in enumerate(rt["command_rtt_us"]):
         assert p["count"] == rep["links"]["command"]["per_joint"][j]["received_messages"]
         assert 0 < p["p50"] <= p["p99"] <= p["max"]

@@ -103,6 +103,16 @@ def test_the_plant_takes_each_answer_once(plant):
     assert _reason(plant, COMMAND, Command(0, 0, 0, -0.1, -0.2)) == "stale"
 
 
+def test_in_lockstep_an_answer_must_carry_the_seq_of_the_sample_in_flight(plant):
+    plant.handle(COMMAND, Command(0, 0, 0, -0.1, -0.2))
+    plant.handle(COMMAND, Command(0, 0, 1, -0.1, -0.2))
+    plant.sensor.force_next(0)                 # joint 0 samples again at k = 1: seq 1
+    outs = plant.handle(ESTIMATE, Estimate(0, (0.0, 0.0)))
+    assert (SAMPLE, 0, 1) in [(lk, j, getattr(m, "seq", None)) for lk, j, m in outs]
+    assert _reason(plant, COMMAND, Command(1, 0, 0, 1.0, 1.0)) == "stale"   # k now, seq old
+    assert plant.handle(COMMAND, Command(1, 1, 0, -0.1, -0.2)) == []
+
+
 # -- observer -----------------------------------------------------------------------------
 
 def test_the_observer_takes_measurements_in_order_from_its_first():
