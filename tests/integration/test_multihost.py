@@ -94,24 +94,30 @@ def _run_three_hosts(out: Path, extra: list[str]) -> dict[str, dict[str, int]]:
     listen = [a for *_, faddr in LINKS for a in ("--listen", f"tls/{faddr}:{PORT}")]
     router = _in("fabric", ["router", *listen, "--secure", str(pki)], stdout=subprocess.PIPE,
                  text=True)
+    procs: list[subprocess.Popen] = [router]
     try:
         assert router.stdout is not None and router.stdout.readline().startswith("router ready")
         ifaces = [wire.Interface(fif, NS["fabric"]) for _, _, _, fif, _ in LINKS]
         before = [wire.read(i) for i in ifaces]
         at = {host: f"tls/{faddr}:{PORT}" for host, _, _, _, faddr in LINKS}
-        procs = [_in("robot", _compose_command("observer", at["robot"], out, extra)),
+        roles = [_in("robot", _compose_command("observer", at["robot"], out, extra)),
                  _in("remote", _compose_command("controller", at["remote"], out, extra))]
+        procs += roles
         plant = _in("robot", [*_compose_command("plant", at["robot"], out, extra), "--quiet"],
                     stderr=subprocess.PIPE, text=True)
+        procs.append(plant)
         _, err = plant.communicate(timeout=300)
         assert plant.returncode == 0, err
-        for p in procs:
+        for p in roles:
             assert p.wait(timeout=30) == 0
         return {host: wire.delta(b, wire.read(i))
                 for (host, *_), i, b in zip(LINKS, ifaces, before, strict=True)}
     finally:
         router.terminate()
-        router.wait(timeout=10)
+        for p in procs:           # whatever is left when something failed, by PID
+            if p.poll() is None and p is not router:
+                p.kill()
+            p.wait(timeout=10)
 
 
 @pytest.fixture(scope="module")
