@@ -40,14 +40,13 @@ def test_tracks_to_1e_3_rad_and_estimates_w_to_1e_7(run, request):
 def _replay_triggers(trace, sc) -> tuple[np.ndarray, np.ndarray]:
     """ETM-p (28)-(29) and ETM-nu (38)-(39) recomputed from the logged errors alone: per joint,
     fire when Y(phi(e) - phi(e at the last event)) >= 0, both at t = 0."""
-    gp, gv = wiring.position_gains(sc), wiring.velocity_gains(sc)
     e_p, e_nu = trace["e_p"].tolist(), trace["e_nu"].tolist()
     n = len(e_p[0])
     fired_p = np.zeros((len(e_p), n), dtype=bool)
     fired_nu = np.zeros_like(fired_p)
-    for j in range(n):
+    for j, law in enumerate(wiring.joint_laws(sc)):
         held_p = held_nu = 0.0
-        rho_p, rho_nu = sc.trigger.rho_p[j], sc.trigger.rho_nu[j]
+        gp, gv, rho_p, rho_nu = law.p, law.nu, law.rho_p, law.rho_nu
         for k in range(len(e_p)):
             ep, env = e_p[k][j], e_nu[k][j]
             if k == 0 or trigger(phi(ep, gp) - held_p, ep, rho_p, gp) >= 0.0:
