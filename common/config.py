@@ -300,6 +300,19 @@ class SafetyConfig:
 
 
 @dataclass(frozen=True)
+class FaultsConfig:
+    """Faults the scenario plays itself, the same on every transport (real ones: kill a role)."""
+
+    controller_away_s: tuple[float, ...] = ()   # [from, to]: the plant runs without its
+                                                # controller from t = from until t = to
+
+    def __post_init__(self) -> None:
+        c = self.controller_away_s
+        _check(not c or (len(c) == 2 and 0 <= c[0] < c[1]), "faults.controller_away_s", c,
+               "expected [] or [from, to] with 0 <= from < to")
+
+
+@dataclass(frozen=True)
 class SweepConfig:
     """`etc-cosim sweep`: the axes of the grid, each "KEY=V1,V2,..." or "KEY=START:STOP:COUNT"."""
 
@@ -330,6 +343,7 @@ class Scenario:
     trigger: TriggerConfig = field(default_factory=TriggerConfig)
     impair: ImpairConfig = field(default_factory=ImpairConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
+    faults: FaultsConfig = field(default_factory=FaultsConfig)
     sweep: SweepConfig = field(default_factory=SweepConfig)
     montecarlo: MonteCarloConfig = field(default_factory=MonteCarloConfig)
 

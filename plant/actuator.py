@@ -41,6 +41,9 @@ class Actuator:
         self.kd = brake_kd or (20.0,) * n
         self.safe: str | None = None             # the safe policy in force, if any
         self.q_hold: Vec = (0.0,) * n
+        self.hold_error = [0.0] * n              # the brake's worst |q - q_hold| so far
+        self._resync: set[int] = set()           # joints whose first phi_p after an outage
+        self._from_velocity: set[int] = set()    # ... jumps from the arm's actual velocity
 
     def engage(self, policy: str, q: Vec) -> None:
         """The controller is away: run `policy` from now on, holding `q` if it brakes."""
@@ -49,14 +52,21 @@ class Actuator:
         self.safe, self.q_hold = policy, q
 
     def release(self) -> None:
-        """The controller is back: its commands rule again."""
+        """The controller is back: its commands rule again. The first new phi_p of each joint
+        feeds forward the jump from the arm's actual velocity, alpha_nu' = x_d'' +
+        (alpha_nu,new - nu) / h: while the safe policy ran, nu did not follow alpha_nu."""
         self.safe = None
+        self._resync = set(range(len(self.u_nu)))
 
     def apply(self, joint: int, phi_p: float | None, u_nu: float | None) -> None:
         """Take one delivered command."""
         if phi_p is not None:
             old = self.phi_p[joint]
-            self._jump[joint] += phi_p - (phi_p if old is None else old)
+            if joint in self._resync:
+                self._resync.discard(joint)
+                self._from_velocity.add(joint)
+            else:
+                self._jump[joint] += phi_p - (phi_p if old is None else old)
             self.phi_p[joint] = phi_p
         if u_nu is not None:
             self.u_nu[joint] = u_nu
@@ -68,12 +78,17 @@ class Actuator:
             self._kick = False
             self._jump = [jmp + v + (p or 0.0) for jmp, v, p in zip(self._jump, vd, self.phi_p,
                                                                     strict=True)]
+        for j in self._from_velocity:
+            self._jump[j] = vd[j] + (self.phi_p[j] or 0.0) - qd[j]
+        self._from_velocity.clear()
         if self.safe == "gravity":
             self._jump = [0.0] * len(q)
             _, G = self.model.bias(q, qd)
             return tuple(g - w for g, w in zip(G, w_hat, strict=True))
         if self.safe == "brake":
             self._jump = [0.0] * len(q)
+            self.hold_error = [max(e, abs(x - x0))
+                               for e, x, x0 in zip(self.hold_error, q, self.q_hold, strict=True)]
             a = tuple(-kp * (x - x0) - kd * v
                       for kp, kd, x, x0, v in zip(self.kp, self.kd, q, self.q_hold, qd,
                                                   strict=True))

@@ -93,7 +93,7 @@ class PlantNode:
                  substeps: int, samples: int, q0: Vec, qd0: Vec, lockstep: bool = True,
                  truth: bool = False, resend_after: int = 0, on_controller_loss: str = "hold",
                  command_delay: Callable[[int, int], int] | None = None,
-                 limits: Limits = Limits()):
+                 limits: Limits = Limits(), outage: tuple[int, int] | None = None):
         if on_controller_loss not in SAFE_POLICIES:
             raise ValueError(f"control.on_controller_loss: unknown policy {on_controller_loss!r}")
         n = len(q0)
@@ -101,6 +101,8 @@ class PlantNode:
         self.h, self.substeps, self.samples = period_s, substeps, samples
         self.trace = Trace(self.h)
         self.limits = limits
+        self.outage = outage            # (first sample without the controller, sample it is back)
+        self.faults: list[dict[str, object]] = []    # the scripted ones
         self.stopped: str | None = None   # why the run ended before its last sample
         self.k = 0
         self.measured = 0               # samples measured (the last may not be complete)
@@ -140,6 +142,8 @@ class PlantNode:
     def _sample(self) -> list[Out]:
         """Measure at sample k and run both triggers."""
         k, t = self.k, self.k * self.h
+        if self.outage:
+            self._scripted_outage(k)
         if self.resend_after:
             for j, since in enumerate(self._unanswered_since):
                 if since is not None and k - since >= self.resend_after:
@@ -222,9 +226,7 @@ class PlantNode:
     def peer_lost(self, node: str) -> list[Out]:
         """A role is gone: the controller's safe policy, or servo on the last estimate."""
         if node == CONTROLLER:
-            self.controller_up = False
-            self._outstanding = [0] * len(self._outstanding)   # no answer will come
-            self.actuator.engage(self.on_loss, self.q)
+            self._controller_gone()
         elif node == OBSERVER:
             self.observer_up = False
         return self._maybe_advance()
@@ -232,11 +234,30 @@ class PlantNode:
     def peer_back(self, node: str) -> None:
         """A role is back: a new controller gets a fresh sample of every joint."""
         if node == CONTROLLER:
-            self.controller_up = True
-            self.actuator.release()
-            self.sensor.force_next()
+            self._controller_back()
         elif node == OBSERVER:
             self.observer_up = True
+
+    def _controller_gone(self) -> None:
+        self.controller_up = False
+        self._outstanding = [0] * len(self._outstanding)   # no answer will come
+        self.actuator.engage(self.on_loss, self.q)
+
+    def _controller_back(self) -> None:
+        self.controller_up = True
+        self.actuator.release()
+        self.sensor.force_next()
+
+    def _scripted_outage(self, k: int) -> None:
+        """The scenario's own controller outage: the plant acts as if it had been lost."""
+        start, end = self.outage or (-1, -1)
+        if k == start and self.controller_up:
+            self._controller_gone()
+            self.faults.append({"node": CONTROLLER, "event": "left (scripted)", "sample": k})
+        elif k == end and not self.controller_up:
+            self._controller_back()
+            self.faults.append({"node": CONTROLLER, "event": "came back (scripted)",
+                                "sample": k})
 
     def counters(self) -> dict[str, int]:
         return {"samples_measured": self.measured,
@@ -244,7 +265,8 @@ class PlantNode:
                 "estimates_missing": self.estimates_missing,
                 "late_estimates": self.late_estimates, "late_commands": self.late_commands,
                 "reordered_commands": self.reordered_commands,
-                "commands_in_flight_at_end": len(self._pending)}
+                "commands_in_flight_at_end": len(self._pending),
+                "brake_max_abs_hold_error": list(self.actuator.hold_error)}
 
     def waiting_for(self) -> str:
         """What the lockstep is waiting on, for error messages."""

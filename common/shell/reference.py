@@ -51,4 +51,7 @@ def run_memory(sc: Scenario, progress: bool = False) -> Outcome:
                              "arm": wiring.arm_report(sc, plant.arm.model)}
     if plant.stopped:
         extra["stopped"] = plant.stopped
+    if plant.faults:
+        extra["faults"] = {"events": plant.faults,
+                           "on_controller_loss": sc.control.on_controller_loss}
     return Outcome(report.build(sc, trace, ledgers, wall, "memory", extra), trace, ledgers)

@@ -188,7 +188,7 @@ def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = F
         extra["arm"] = wiring.arm_report(sc, plant.arm.model)
         if plant.stopped:
             extra["stopped"] = plant.stopped
-        extra["faults"] = {"events": loop.faults,
+        extra["faults"] = {"events": plant.faults + loop.faults,
                            "on_controller_loss": sc.control.on_controller_loss}
         trace = plant.trace.arrays()
         rep = report.build(sc, trace, ledgers, wall, "zenoh", extra)

@@ -142,7 +142,13 @@ def plant(sc: Scenario, lockstep: bool = True, truth: bool = False) -> PlantNode
                      qd0=sc.initial.qd, lockstep=lockstep, truth=truth,
                      resend_after=sc.trigger.resend_after,
                      on_controller_loss=sc.control.on_controller_loss,
-                     command_delay=command_delay(sc), limits=limits(sc))
+                     command_delay=command_delay(sc), limits=limits(sc), outage=outage(sc))
+
+
+def outage(sc: Scenario) -> tuple[int, int] | None:
+    """The scripted controller outage in samples: (first sample without it, sample it is back)."""
+    away = sc.faults.controller_away_s
+    return (round(away[0] / sc.run.period_s), round(away[1] / sc.run.period_s)) if away else None
 
 
 def limits(sc: Scenario) -> Limits:
