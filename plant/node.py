@@ -259,7 +259,7 @@ class PlantNode:
             self.faults.append({"node": CONTROLLER, "event": "came back (scripted)",
                                 "sample": k})
 
-    def counters(self) -> dict[str, int]:
+    def counters(self) -> dict[str, int | list[float]]:
         return {"samples_measured": self.measured,
                 "resends": self.resends, "outage_samples": self.outage_samples,
                 "estimates_missing": self.estimates_missing,
