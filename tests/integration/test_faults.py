@@ -14,7 +14,7 @@ import pytest
 from tests.helpers import wait_for_samples
 
 
-@pytest.mark.parametrize("policy", ["hold", "gravity"])
+@pytest.mark.parametrize("policy", ["brake", "hold", "gravity"])
 def test_a_killed_controller_is_replaced_and_the_run_recovers(tmp_path, router, procs, policy):
     run_id = f"kill-{policy}"
     common = ("--run-id", run_id, "--set", "run.duration_s=30",
@@ -47,6 +47,39 @@ def test_a_killed_controller_is_replaced_and_the_run_recovers(tmp_path, router, 
     print(f"{policy}: outage samples {events[0]['sample']}..{back}, worst |e_p| {worst:.3g}, "
           f"final {e_p[-1].max():.3g}")
     assert e_p[-1].max() < 0.2 * worst, "tracking recovers after the resync"
+
+
+@pytest.mark.slow
+def test_a_controller_killed_for_30_s_of_a_40_s_run_leaves_the_arm_braked(tmp_path, router,
+                                                                          procs):
+    """The real fault over Zenoh: killed about 5 s in, a new controller started once the plant
+    has run 30,000 samples without it. The brake holds the arm within 0.05 rad of where the fault
+    found it; after the resync the run converges again."""
+    run_id = "kill-30s"
+    common = ("--run-id", run_id, "--set", "run.duration_s=40")
+    procs.role("observer", router, *common)
+    first = procs.role("controller", router, *common)
+    plant = procs.role("plant", router, *common, "--json", str(tmp_path / "k.json"),
+                       "--trace", str(tmp_path / "k.npz"), "--quiet",
+                       stderr=subprocess.PIPE, text=True)
+    wait_for_samples(router, run_id, 5000)
+    first.send_signal(signal.SIGKILL)
+    first.wait(timeout=10)
+    wait_for_samples(router, run_id, 30_000, timeout_s=120)
+    procs.role("controller", router, *common)
+    _, err = plant.communicate(timeout=300)
+    assert plant.returncode == 0, err
+    rep = json.loads((tmp_path / "k.json").read_text())
+    left, back = (e["sample"] for e in rep["faults"]["events"])
+    assert back - left >= 30_000
+    with np.load(tmp_path / "k.npz") as data:
+        q, e_p = data["q"], np.abs(data["e_p"])
+    hold_error = np.abs(q[left:back] - q[left]).max()
+    print(f"outage samples {left}..{back}: worst |q - q_hold| {hold_error:.3g} rad, worst |e_p| "
+          f"{e_p[left:back].max():.3g} rad, final |e_p| {e_p[-1].max():.3g} rad")
+    assert hold_error <= 0.05
+    assert max(rep["plant"]["brake_max_abs_hold_error"]) <= 0.05
+    assert e_p[-1].max() <= 1e-3
 
 
 def test_a_hung_controller_is_declared_gone_within_the_lease(tmp_path, router, procs):

@@ -1,0 +1,50 @@
+"""A controller outage under each safe policy, scripted by the scenario (the same on every
+transport): the brake holds the arm where the fault found it, and after the outage the arm is
+resynchronised and converges again."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from etc_cosim import config
+from etc_cosim.shell.reference import run_memory
+from tests.helpers import assert_bitwise_equal, cli, counters, load_run
+
+AWAY = "faults.controller_away_s=[5, 35]"     # 30 s of a 40 s run
+
+
+@pytest.fixture(scope="module")
+def brake():
+    return run_memory(config.load(None, [AWAY, 'control.on_controller_loss="brake"']))
+
+
+def test_the_brake_holds_the_arm_within_0_05_rad_for_30_s_and_the_run_converges_again(brake):
+    rep, trace = brake.report, brake.trace
+    assert [e["event"] for e in rep["faults"]["events"]] == ["left (scripted)",
+                                                             "came back (scripted)"]
+    assert max(rep["plant"]["brake_max_abs_hold_error"]) <= 0.05
+    q = trace["q"][5000:35000]
+    assert np.abs(q - trace["q"][5000]).max() <= 0.05        # held where the fault found it
+    assert rep["plant"]["outage_samples"] == 30_000
+    sample = rep["links"]["sample"]["per_joint"]
+    assert all(p["sent_messages"] < 2000 for p in sample)     # nothing sent while it is away
+    assert max(rep["tracking"]["abs_e_p_final"]) <= 1e-3
+
+
+@pytest.mark.parametrize("policy", ["hold", "gravity"])
+def test_the_other_policies_do_not_hold_the_arm(brake, policy):
+    other = run_memory(config.load(None, [AWAY, f'control.on_controller_loss="{policy}"']))
+    drift = np.abs(other.trace["q"][5000:35000] - other.trace["q"][5000]).max()
+    assert drift > 10 * max(brake.report["plant"]["brake_max_abs_hold_error"])
+
+
+def test_a_scripted_outage_over_zenoh_equals_the_memory_run(tmp_path):
+    sets = ["run.duration_s=3", "faults.controller_away_s=[0.5, 2]"]
+    mem = run_memory(config.load(None, sets))
+    cli("run", *(a for s in sets for a in ("--set", s)), "--quiet", "--json",
+        str(tmp_path / "z.json"), "--trace", str(tmp_path / "z.npz"))
+    rep, trace = load_run(tmp_path, "z")
+    assert_bitwise_equal(mem.trace, trace)
+    assert counters(rep) == counters(mem.report)
+    assert rep["faults"]["events"] == mem.report["faults"]["events"]
