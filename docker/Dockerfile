@@ -1,5 +1,8 @@
 # One image for every role: etc-cosim {plant,observer,controller,router,run,probe} ...
-FROM python:3.11-slim
+# PYTHON_IMAGE: the official image by default; docker/stand-in-base.sh makes a stand-in for an
+# engine that cannot pull.
+ARG PYTHON_IMAGE=python:3.11-slim
+FROM ${PYTHON_IMAGE}
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \

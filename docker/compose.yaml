@@ -8,13 +8,13 @@
 # With the Rerun monitor (recording to docker/out/run.rrd):
 #   ETC_COSIM_MONITOR=1 docker compose -f docker/compose.yaml --profile monitor up --build \
 #     --exit-code-from plant
-name: etc-cosim
-
 x-role: &role
   image: etc-cosim:latest
   build:
     context: ..
     dockerfile: docker/Dockerfile
+    args:
+      PYTHON_IMAGE: ${ETC_COSIM_PYTHON_IMAGE:-python:3.11-slim}
   depends_on:
     router:
       condition: service_started
@@ -27,7 +27,7 @@ services:
     volumes:
       - ./certs:/certs:ro
     ports:
-      - "7447:7447"
+      - "${ETC_COSIM_ROUTER_PORT:-7447}:7447"   # the host port: ETC_COSIM_ROUTER_PORT
 
   plant:                               # the robot: arm, sensor and servo
     <<: *role

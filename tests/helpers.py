@@ -80,3 +80,13 @@ def wait_for_token(router: Router, run_id: str, node: str, present: bool = True,
     while (node in tokens(router, run_id)) != present:
         assert time.monotonic() < deadline, f"{node} token on {run_id}: wanted {present}"
         time.sleep(0.05)
+
+
+def log_problems(log: str) -> list[str]:
+    """The lines of a process's log that report an error or a warning: zenoh's ERROR and WARN
+    (printed with colour codes even into a file), a Python traceback or logging's ERROR:."""
+    import re
+
+    plain = re.sub(r"\x1b\[[0-9;]*m", "", log)
+    return [line for line in plain.splitlines()
+            if re.search(r"\b(ERROR|WARN)\b|Traceback \(most recent call last\)", line)]

@@ -39,9 +39,13 @@ def access_control(run_id: str, n_joints: int) -> dict:
         for s in subs:
             allow(s, ["put"], "egress", kes)
             allow(s, ["declare_subscriber"], "ingress", kes)
-    # the monitor may subscribe to anything of a run and publish nothing
+    # the monitor may subscribe to anything of a run and publish nothing; its subscription is
+    # declared to every publisher, or a key that only the monitor hears (the truth) is filtered
+    # at its source and never sent
     allow(MONITOR, ["declare_subscriber"], "ingress", [f"{k.root}/**"])
     allow(MONITOR, ["put"], "egress", [f"{k.root}/**"])
+    for pub in (PLANT, OBSERVER, CONTROLLER):
+        allow(pub, ["declare_subscriber"], "egress", [f"{k.root}/**"])
     roles = [PLANT, OBSERVER, CONTROLLER, MONITOR]
     for r in roles:   # liveliness: each its own token, everyone sees all of the run's
         allow(r, ["liveliness_token"], "ingress", [k.alive(r)])

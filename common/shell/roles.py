@@ -72,10 +72,9 @@ def pin(cpu: int | None) -> None:
             log.warning("cannot pin to CPU %s: %s", cpu, exc)
 
 
-def _attach(fabric: Fabric, ep: Endpoint, node: Node, keys: Keys) -> None:
+def _attach(fabric: Fabric, node: Node, keys: Keys) -> None:
     fabric.subscribe(keys.subscription(link) for link in node.subscriptions)
     fabric.publish(key for link in node.publications for key in keys.keys_of(link))
-    fabric.serve_stats()
 
 
 def _stats(ep: Endpoint, extra: dict[str, Any] | None = None) -> bytes:
@@ -93,7 +92,9 @@ def serve_responder(sc: Scenario, role: str, net: NetConfig, opts: Options) -> i
                   time.perf_counter if opts.clock == "realtime" else None)
     with open_session(net) as session:
         fabric = stop.fabric = Fabric(session, keys, role)
-        _attach(fabric, ep, node, keys)
+        _attach(fabric, node, keys)
+        fabric.watch_end()
+        fabric.serve_stats()
         fabric.announce(opts.startup_timeout_s)
         log.info("%s live on %s", role, keys.root)
         code = 0
@@ -145,7 +146,7 @@ def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = F
     bar = Progress(plant.samples, sc.run.period_s, enabled=progress)
     with open_session(net) as session:
         fabric = stop.fabric = Fabric(session, keys, PLANT)
-        _attach(fabric, ep, plant, keys)
+        _attach(fabric, plant, keys)
         loop = _Loop(fabric, ep, plant, keys, stop, opts, bar)
         try:
             fabric.wait_alive(peers, opts.startup_timeout_s, loop.control)
@@ -211,19 +212,15 @@ class _Loop:
 
     def control(self, item: tuple[int, str, Any]) -> None:
         """Everything that is not control-link data."""
-        tag, key, value = item
+        tag, key, _ = item
         self.fabric.track(item)
-        if tag == QUERY:
-            self.fabric.reply(value, _stats(self.ep))
-        elif tag == GONE and key in PEERS and self._up(key):
+        if tag == GONE and key in PEERS and self._up(key):
             self._fault(key, "left")
             self.fabric.send(self.ep.outgoing(self.plant.peer_lost(key)))
         elif tag == ALIVE and key in PEERS and not self._up(key):
             self.fabric.wait_matched(self.opts.rematch_s)   # its subscriptions reach us first
             self._fault(key, "came back")
             self.plant.peer_back(key)
-        elif tag == END:
-            log.warning("another plant ended run %s", self.keys.run_id)
 
     def lockstep(self, timeout_s: float) -> None:
         fabric, ep, plant = self.fabric, self.ep, self.plant

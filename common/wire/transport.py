@@ -123,14 +123,22 @@ class Fabric:
             node = str(s.key_expr).rsplit("/", 1)[-1]
             put((GONE if s.kind == zenoh.SampleKind.DELETE else ALIVE, node, None))
 
+        live = session.liveliness()
+        self._entities.append(live.declare_subscriber(keys.alive("*"), on_alive, history=True))
+
+    # -- declarations ---------------------------------------------------------------------
+    # Each role declares only what the router's access control lets it declare: a denied
+    # declaration is dropped by the router, and undeclaring it at the end makes the router log
+    # an error ("Unknown subscriber", "Unknown id").
+
+    def watch_end(self) -> None:
+        """Hear the plant's end of run (observer and controller; the plant only sends it)."""
+        put = self.inbox.put
+
         def on_end(s: zenoh.Sample) -> None:
             put((END, str(s.key_expr), s.payload.to_bytes()))
 
-        live = session.liveliness()
-        self._entities.append(live.declare_subscriber(keys.alive("*"), on_alive, history=True))
-        self._entities.append(session.declare_subscriber(keys.sync("end"), on_end))
-
-    # -- declarations ---------------------------------------------------------------------
+        self._entities.append(self.session.declare_subscriber(self.keys.sync("end"), on_end))
 
     def subscribe(self, key_exprs: Iterable[str]) -> None:
         put = self.inbox.put
@@ -148,6 +156,7 @@ class Fabric:
                 reliability=zenoh.Reliability.RELIABLE, express=express)
 
     def serve_stats(self) -> None:
+        """Answer the plant's query for this node's counters (observer and controller)."""
         put = self.inbox.put
         self._entities.append(self.session.declare_queryable(
             self.keys.stats(self.name), lambda q: put((QUERY, "", q))))
