@@ -50,12 +50,13 @@ def serve_monitor(sc: Scenario, net: NetConfig, opts: Options, sink: dict[str, A
             if tag != DATA:
                 fabric.track(item)
                 continue
-            if key == keys.sync("end"):   # on the same subscriber as the report: after it
-                ending_by = time.monotonic() + opts.monitor_tail_s
+            if key == keys.sync("end"):   # a run that failed before its report
+                ending_by = ending_by or time.monotonic() + opts.monitor_tail_s
                 continue
-            if key == keys.report:
+            if key == keys.report:        # the plant waits for us to leave before its end
                 with contextlib.suppress(SchemaError):
                     final = decode_report(value)
+                ending_by = ending_by or time.monotonic() + opts.monitor_tail_s
                 continue
             route = keys.route(key)
             if route is None:
@@ -64,8 +65,8 @@ def serve_monitor(sc: Scenario, net: NetConfig, opts: Options, sink: dict[str, A
             with contextlib.suppress(SchemaError):   # what the nodes refuse, we do not record
                 recorder.hear(link, codec.decode(link, value, joint), len(value))
         recorder.flush()
+        rec.flush()               # all on disk before our token goes: the plant then ends the run
         fabric.close()
-    rec.flush()
     print(monitor_counts(recorder.counts, final), flush=True)
     return 0 if final is None or _counts_agree(recorder.counts, final) else 4
 

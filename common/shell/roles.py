@@ -174,6 +174,9 @@ def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = F
         rep = report.build(sc, trace, ledgers, wall, "zenoh", extra) if len(plant.trace) else None
         if monitored and rep is not None:
             fabric.put(keys.report, encode_report(rep))
+            # the monitor finishes its recording before observer and controller leave: under
+            # compose's --exit-code-from, the first container to exit stops all the others
+            fabric.wait_gone({MONITOR}, opts.monitor_finish_s if error is None else grace)
         fabric.put(keys.sync("end"), b"")
         fabric.wait_gone(peers, timeout_s=grace)  # so that none mistakes our exit for a crash
         fabric.close()

@@ -1,5 +1,6 @@
-"""docker/ is tested statically (no Docker engine here): the files parse, every service runs a
-real etc-cosim subcommand with real flags, and keys, endpoints, paths and volumes agree."""
+"""docker/ checked statically, without an engine: the files parse, every service runs a real
+etc-cosim subcommand with real flags, and keys, endpoints, paths and volumes agree. The files
+are run for real under a Docker engine by tests/container/ (`-m docker`)."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from etc_cosim.shell.cli import _parser
 
 ROOT = Path(__file__).parents[2]
 COMPOSE = yaml.safe_load((ROOT / "docker" / "compose.yaml").read_text())
+LOCAL_ROUTER = yaml.safe_load((ROOT / "docker" / "compose.local-router.yaml").read_text())
 DOCKERFILE = (ROOT / "docker" / "Dockerfile").read_text()
 SERVICES = COMPOSE["services"]
 
@@ -41,7 +43,7 @@ def test_each_role_service_runs_that_subcommand_with_real_flags(role):
 
 
 def test_roles_agree_on_run_id_scenario_and_router_endpoint():
-    port = SERVICES["router"]["ports"][0].split(":")[1]
+    port = SERVICES["router"]["ports"][0].rsplit(":", 1)[1]   # HOST:CONTAINER
     for role in ROLE_NAMES:
         a = _args(role)
         assert a.run_id == "docker"
@@ -102,7 +104,8 @@ def test_healthchecks_probe_that_roles_liveliness_token(role):
 
 
 def test_dockerfile_installs_every_package_runs_as_non_root_with_etc_cosim_entrypoint():
-    assert re.search(r"^FROM python:3\.11-slim", DOCKERFILE, re.M)
+    assert re.search(r"^ARG PYTHON_IMAGE=python:3\.11-slim$", DOCKERFILE, re.M)
+    assert re.search(r"^FROM \$\{PYTHON_IMAGE\}$", DOCKERFILE, re.M)
     for pkg in ("common", "plant", "observer", "controller"):
         assert f"COPY {pkg}/ {pkg}/" in DOCKERFILE
     assert re.search(r"^USER etc$", DOCKERFILE, re.M)
@@ -123,3 +126,18 @@ def test_the_monitor_sits_behind_a_profile_and_the_plant_can_wait_for_it():
     assert any(a.rerun_save.startswith(m + "/") for m in mounts)
     assert SERVICES["plant"]["environment"]["ETC_COSIM_MONITOR"] == "${ETC_COSIM_MONITOR:-0}"
     assert '".[rerun]"' in DOCKERFILE
+
+
+def test_compose_1_29_can_read_the_file_no_top_level_name_and_a_settable_base_image():
+    assert "name" not in COMPOSE            # compose v2 only; the project name comes from -p
+    args = SERVICES["plant"]["build"]["args"]
+    assert args["PYTHON_IMAGE"] == "${ETC_COSIM_PYTHON_IMAGE:-python:3.11-slim}"
+
+
+def test_the_local_router_override_runs_our_router_as_router_config_describes_it():
+    (router,) = LOCAL_ROUTER["services"].values()
+    assert set(LOCAL_ROUTER["services"]) == {"router"}
+    assert router["image"] == SERVICES["plant"]["image"]
+    a = _parser().parse_args(router["command"])
+    assert a.command == "router" and a.secure == "/certs"
+    assert a.listen == ["tls/0.0.0.0:7447"]   # the endpoint of the README's router-config
