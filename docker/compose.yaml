@@ -1,13 +1,21 @@
-# The paper's scenario in containers, secure by default (mutual TLS, the router's ACL):
+# The paper's scenario in containers, secure by default (mutual TLS, the router's ACL). From the
+# repository's root, with compose v2 (`docker compose`) or compose 1.29 (`docker-compose`, the
+# same arguments); the README's container section has the whole sequence:
 #   etc-cosim certs docker/certs --san router
 #   etc-cosim router-config --certs-dir /certs --listen tls/0.0.0.0:7447 \
 #       --out docker/certs/router.json5
-#   chown -R 10001 docker/certs          # the image's user must read its key
-#   docker compose -f docker/compose.yaml up --build --exit-code-from plant
+#   mkdir -p docker/out && chown -R 10001 docker/certs docker/out   # the image's user
+#   docker compose -p etc-cosim -f docker/compose.yaml up --build --exit-code-from plant
 # The report lands in docker/out/report.json (and the trace in docker/out/trace.npz).
-# With the Rerun monitor (recording to docker/out/run.rrd):
-#   ETC_COSIM_MONITOR=1 docker compose -f docker/compose.yaml --profile monitor up --build \
-#     --exit-code-from plant
+# With the Rerun monitor (recording to docker/out/run.rrd): ETC_COSIM_MONITOR=1 and
+# `--profile monitor` before `up`. Without an image registry: docker/stand-in-base.sh and
+# `-f docker/compose.local-router.yaml` (README).
+#
+# Settings from the environment: ETC_COSIM_ROUTER_PORT (the router's port on the host, 7447),
+# ETC_COSIM_PYTHON_IMAGE (the base image, python:3.11-slim), ETC_COSIM_MONITOR (0 or 1).
+#
+# The roles are pinned to CPU 0, as `etc-cosim run` pins them: a lockstep sample is a chain of
+# wake-ups, and on a small machine a wake-up across CPUs costs more than the work itself.
 x-role: &role
   image: etc-cosim:latest
   build:
@@ -27,12 +35,18 @@ services:
     volumes:
       - ./certs:/certs:ro
     ports:
-      - "${ETC_COSIM_ROUTER_PORT:-7447}:7447"   # the host port: ETC_COSIM_ROUTER_PORT
+      - "${ETC_COSIM_ROUTER_PORT:-7447}:7447"
+
+  robot:                               # holds the robot's network namespace: plant + observer
+    <<: *role                          # (so that compose stops the roles together, plant too)
+    entrypoint: ["sleep", "infinity"]
+    init: true
 
   plant:                               # the robot: arm, sensor and servo
     <<: *role
+    network_mode: "service:robot"
     command: ["plant", "--scenario", "/app/scenarios/paper.toml", "--run-id", "docker",
-              "--mode", "client", "--connect", "tls/router:7447", "--secure", "/certs", "--no-pin",
+              "--mode", "client", "--connect", "tls/router:7447", "--secure", "/certs",
               "--json", "/out/report.json", "--trace", "/out/trace.npz"]
     environment:
       ETC_COSIM_MONITOR: ${ETC_COSIM_MONITOR:-0}   # 1: wait for the monitor, send it the truth
@@ -42,25 +56,22 @@ services:
     healthcheck:
       test: ["CMD", "etc-cosim", "probe", "--role", "plant", "--run-id", "docker",
              "--connect", "tls/router:7447", "--secure", "/certs"]
-      interval: 5s
-      timeout: 4s
+      interval: 30s                    # each probe is a Python start-up: not too often
+      timeout: 10s
       start_period: 30s
 
   observer:                            # beside the plant: one robot, one network namespace
     <<: *role
-    network_mode: "service:plant"
+    network_mode: "service:robot"
     volumes:
       - ./certs:/certs:ro
-    depends_on:
-      plant:
-        condition: service_started
     command: ["observer", "--scenario", "/app/scenarios/paper.toml", "--run-id", "docker",
-              "--mode", "client", "--connect", "tls/router:7447", "--secure", "/certs", "--no-pin"]
+              "--mode", "client", "--connect", "tls/router:7447", "--secure", "/certs"]
     healthcheck:
       test: ["CMD", "etc-cosim", "probe", "--role", "observer", "--run-id", "docker",
              "--connect", "tls/router:7447", "--secure", "/certs"]
-      interval: 5s
-      timeout: 4s
+      interval: 30s
+      timeout: 10s
       start_period: 30s
 
   controller:                          # the remote side of both gated links
@@ -68,12 +79,12 @@ services:
     volumes:
       - ./certs:/certs:ro
     command: ["controller", "--scenario", "/app/scenarios/paper.toml", "--run-id", "docker",
-              "--mode", "client", "--connect", "tls/router:7447", "--secure", "/certs", "--no-pin"]
+              "--mode", "client", "--connect", "tls/router:7447", "--secure", "/certs"]
     healthcheck:
       test: ["CMD", "etc-cosim", "probe", "--role", "controller", "--run-id", "docker",
              "--connect", "tls/router:7447", "--secure", "/certs"]
-      interval: 5s
-      timeout: 4s
+      interval: 30s
+      timeout: 10s
       start_period: 30s
 
   monitor:                             # only listens; records the run for Rerun

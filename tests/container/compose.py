@@ -145,6 +145,7 @@ class Project:
     role_args: list[str] = field(default_factory=list)   # appended to every role's command
     scenario: str | None = None             # another scenario file of the image's /app/scenarios
     monitor: bool = False                   # the monitor profile
+    services: dict[str, dict[str, Any]] = field(default_factory=dict)  # more, per service
     name: str = ""
     port: int = 0
 
@@ -163,15 +164,14 @@ class Project:
         for name, svc in services.items():
             s: dict[str, Any] = {"volumes": [_local(v, self.certs, self.out)
                                              for v in svc.get("volumes", [])]}
-            if name in ROLES:
+            if name != "router" or self.local_router:
                 s["image"] = self.image
+            if name in ROLES:
                 cmd = list(svc["command"])
                 if self.scenario:
                     cmd[cmd.index("--scenario") + 1] = f"/app/scenarios/{self.scenario}"
                 s["command"] = cmd + self.role_args
-            elif self.local_router:
-                s["image"] = self.image
-            out[name] = s
+            out[name] = {**s, **self.services.get(name, {})}
         return {"services": out}
 
     # -- compose -----------------------------------------------------------------------------
@@ -208,7 +208,7 @@ class Project:
             raise RuntimeError(f"compose up -d failed:\n{res.stdout}\n{res.stderr}")
 
     def container(self, service: str) -> str:
-        res = self.compose("ps", "-q", service)
+        res = self.compose("ps", "-a", "-q", service)
         cid = res.stdout.strip()
         if res.returncode != 0 or not cid:
             raise RuntimeError(f"no container for {service}: {res.stderr}")

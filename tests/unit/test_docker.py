@@ -81,9 +81,24 @@ def test_the_router_config_the_compose_file_expects_is_what_router_config_writes
 
 
 def test_plant_and_observer_share_one_network_namespace_and_the_controller_has_its_own():
-    assert SERVICES["observer"]["network_mode"] == "service:plant"
+    assert SERVICES["plant"]["network_mode"] == SERVICES["observer"]["network_mode"]
+    assert SERVICES["plant"]["network_mode"] == "service:robot"
     assert "network_mode" not in SERVICES["controller"]
-    assert "network_mode" not in SERVICES["plant"]
+    # the namespace's holder is no role: compose stops the roles together, the plant first
+    # among equals, so that `compose down` interrupts the run and the plant writes its report
+    robot = SERVICES["robot"]
+    assert robot["entrypoint"] == ["sleep", "infinity"] and robot["init"] is True
+    for role in ROLE_NAMES:
+        assert "robot" not in SERVICES[role].get("depends_on", {})
+        assert "plant" not in SERVICES[role].get("depends_on", {})
+
+
+def test_the_roles_are_pinned_like_a_local_run_and_healthchecks_are_not_too_frequent():
+    for role in ("plant", "observer", "controller"):
+        a = _args(role)
+        assert not a.no_pin and a.pin_cpu == 0, role
+        interval = SERVICES[role]["healthcheck"]["interval"]
+        assert interval.endswith("s") and int(interval[:-1]) >= 30, role
 
 
 def test_the_report_and_trace_are_written_to_a_mounted_volume():
