@@ -57,7 +57,7 @@ def engine_problem() -> str | None:
     except subprocess.TimeoutExpired:
         return "`docker info` did not answer within 30 s"
     if res.returncode != 0:
-        return f"no Docker engine answers: {res.stderr.strip() or res.stdout.strip()}"
+        return f"none answers: {res.stderr.strip() or res.stdout.strip()}"
     return None
 
 
