@@ -37,10 +37,9 @@ services:
     ports:
       - "${ETC_COSIM_ROUTER_PORT:-7447}:7447"
 
-  robot:                               # holds the robot's network namespace: plant + observer
-    <<: *role                          # (so that compose stops the roles together, plant too)
-    entrypoint: ["sleep", "infinity"]
-    init: true
+  robot:                               # holds the robot's network namespace for plant and
+    <<: *role                          # observer, so that compose stops all roles at once
+    entrypoint: ["python", "-c", "import signal as s; t = {s.SIGTERM, s.SIGINT}; s.pthread_sigmask(s.SIG_BLOCK, t); s.sigwait(t)"]
 
   plant:                               # the robot: arm, sensor and servo
     <<: *role

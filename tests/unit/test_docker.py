@@ -87,7 +87,9 @@ def test_plant_and_observer_share_one_network_namespace_and_the_controller_has_i
     # the namespace's holder is no role: compose stops the roles together, the plant first
     # among equals, so that `compose down` interrupts the run and the plant writes its report
     robot = SERVICES["robot"]
-    assert robot["entrypoint"] == ["sleep", "infinity"] and robot["init"] is True
+    assert robot["entrypoint"][:2] == ["python", "-c"]          # waits for SIGTERM, exits 0
+    compile(robot["entrypoint"][2], "robot", "exec")
+    assert "sigwait" in robot["entrypoint"][2]
     for role in ROLE_NAMES:
         assert "robot" not in SERVICES[role].get("depends_on", {})
         assert "plant" not in SERVICES[role].get("depends_on", {})
