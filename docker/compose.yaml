@@ -38,12 +38,19 @@ services:
       - "${ETC_COSIM_ROUTER_PORT:-7447}:7447"
 
   robot:                               # holds the robot's network namespace for plant and
-    <<: *role                          # observer, so that compose stops all roles at once
+    <<: *role                          # observer, so that the plant can depend on the observer
     entrypoint: ["python", "-c", "import signal as s; t = {s.SIGTERM, s.SIGINT}; s.pthread_sigmask(s.SIG_BLOCK, t); s.sigwait(t)"]
 
   plant:                               # the robot: arm, sensor and servo
     <<: *role
     network_mode: "service:robot"
+    depends_on:                        # started last and stopped first (docs/containers.md)
+      router:
+        condition: service_started
+      observer:
+        condition: service_started
+      controller:
+        condition: service_started
     command: ["plant", "--scenario", "/app/scenarios/paper.toml", "--run-id", "docker",
               "--mode", "client", "--connect", "tls/router:7447", "--secure", "/certs",
               "--json", "/out/report.json", "--trace", "/out/trace.npz"]

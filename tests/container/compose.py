@@ -88,6 +88,16 @@ def compose_tools() -> list[Compose]:
     return list(found.values())
 
 
+def compose_tool(tools: list[Compose], major: str) -> Compose:
+    """The compose tool of that major version (2: `docker compose`, 1: 1.29), or a skip."""
+    for t in tools:
+        if t.version.split(".")[0] == major:
+            return t
+    import pytest
+
+    pytest.skip(f"no compose {major}.x on PATH (found {[t.version for t in tools]})")
+
+
 def image_present(ref: str) -> bool:
     return _run(["docker", "image", "inspect", ref]).returncode == 0
 

@@ -26,17 +26,10 @@ def _memory(scenario: str, duration_s: float = DURATION_S):
     return run_memory(sc)
 
 
-def _tool(tools: list[dc.Compose], major: str) -> dc.Compose:
-    for t in tools:
-        if t.version.split(".")[0] == major:
-            return t
-    pytest.skip(f"no compose {major}.x on PATH (found {[t.version for t in tools]})")
-
-
 @pytest.mark.parametrize("scenario", SCENARIOS)
 @pytest.mark.parametrize("major", ["2", "1"], ids=["compose-v2", "compose-v1.29"])
 def test_the_compose_run_equals_the_memory_run_and_ends_quietly(project, tools, major, scenario):
-    p = project(_tool(tools, major), scenario=scenario,
+    p = project(dc.compose_tool(tools, major), scenario=scenario,
                 role_args=["--set", f"run.duration_s={DURATION_S}"])
     t0 = time.monotonic()
     res = p.up()

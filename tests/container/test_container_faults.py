@@ -93,8 +93,10 @@ def test_a_killed_controller_container_is_noticed_held_and_resumed_by_docker_sta
     assert p.wait("controller", 60) == 0 and p.wait("observer", 60) == 0
 
 
-def test_compose_down_during_a_run_leaves_the_report_of_the_samples_completed(project, certs):
-    p = project(role_args=["--set", "run.duration_s=40"])
+@pytest.mark.parametrize("major", ["2", "1"], ids=["compose-v2", "compose-v1.29"])
+def test_compose_down_during_a_run_leaves_the_report_of_the_samples_completed(project, tools,
+                                                                              certs, major):
+    p = project(dc.compose_tool(tools, major), role_args=["--set", "run.duration_s=40"])
     p.up_detached()
     _after(p, certs, 2000)
     t0 = time.monotonic()
@@ -103,7 +105,7 @@ def test_compose_down_during_a_run_leaves_the_report_of_the_samples_completed(pr
     rep, trace = p.report(), p.trace()
     done = rep["samples"][0]
     total = round(rep["scenario"]["duration_s"] / rep["scenario"]["period_s"])
-    print(f"compose down at sample >= 2000 took {took:.1f} s; the report has {done} of "
+    print(f"{p.tool.label}: down at sample >= 2000 took {took:.1f} s; the report has {done} of "
           f"{total} samples; faults {rep['faults']['events']}")
     assert 2000 <= done < total == 40_000, "the run was interrupted, not finished blind"
     assert len(trace["e_p"]) == done

@@ -84,14 +84,14 @@ def test_plant_and_observer_share_one_network_namespace_and_the_controller_has_i
     assert SERVICES["plant"]["network_mode"] == SERVICES["observer"]["network_mode"]
     assert SERVICES["plant"]["network_mode"] == "service:robot"
     assert "network_mode" not in SERVICES["controller"]
-    # the namespace's holder is no role: compose stops the roles together, the plant first
-    # among equals, so that `compose down` interrupts the run and the plant writes its report
+    # the namespace's holder is no role, so the plant can depend on observer and controller:
+    # compose starts it last and stops it first (`down` interrupts the run, the plant reports)
+    assert set(SERVICES["plant"]["depends_on"]) == {"router", "observer", "controller"}
     robot = SERVICES["robot"]
     assert robot["entrypoint"][:2] == ["python", "-c"]          # waits for SIGTERM, exits 0
     compile(robot["entrypoint"][2], "robot", "exec")
     assert "sigwait" in robot["entrypoint"][2]
     for role in ROLE_NAMES:
-        assert "robot" not in SERVICES[role].get("depends_on", {})
         assert "plant" not in SERVICES[role].get("depends_on", {})
 
 
