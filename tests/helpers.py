@@ -136,3 +136,13 @@ def wait_for_samples(router: Router, run_id: str, count: int, timeout_s: float =
         sub = s.declare_subscriber(Keys(run_id, 0).measurement, on)
         _wait(lambda: heard[0] >= count, timeout_s, f"{count} samples of {run_id}")
         sub.undeclare()
+
+
+def log_problems(log: str) -> list[str]:
+    """The lines of a process's log that report an error or a warning: zenoh's ERROR and WARN
+    (printed with colour codes even into a file), a Python traceback or logging's ERROR:."""
+    import re
+
+    plain = re.sub(r"\x1b\[[0-9;]*m", "", log)
+    return [line for line in plain.splitlines()
+            if re.search(r"\b(ERROR|WARN)\b|Traceback \(most recent call last\)", line)]

@@ -81,7 +81,7 @@ def pin(cpu: int | None) -> None:
             log.warning("cannot pin to CPU %s: %s", cpu, exc)
 
 
-def _attach(fabric: Fabric, ep: Endpoint, node: Node, keys: Keys) -> None:
+def _attach(fabric: Fabric, node: Node, keys: Keys) -> None:
     fabric.subscribe(keys.subscription(link) for link in node.subscriptions)
     control = [link for link in node.publications if link != TRUTH]
     fabric.publish(key for link in control for key in keys.keys_of(link))
@@ -89,7 +89,6 @@ def _attach(fabric: Fabric, ep: Endpoint, node: Node, keys: Keys) -> None:
     # plant, so the truth publisher never shows a match there: the plant waits for the
     # monitor's token instead, which the monitor declares after its subscription.
     fabric.publish([keys.truth] if TRUTH in node.publications else [], await_match=False)
-    fabric.serve_stats()
 
 
 def _stats(ep: Endpoint, extra: dict[str, Any] | None = None) -> bytes:
@@ -107,7 +106,9 @@ def serve_responder(sc: Scenario, role: str, net: NetConfig, opts: Options) -> i
                   time.perf_counter if opts.clock == "realtime" else None)
     with open_session(net) as session:
         fabric = stop.fabric = Fabric(session, keys, role)
-        _attach(fabric, ep, node, keys)
+        _attach(fabric, node, keys)
+        fabric.watch_end()
+        fabric.serve_stats()
         fabric.announce(opts.startup_timeout_s)
         log.info("%s live on %s", role, keys.root)
         code = 0
@@ -161,7 +162,7 @@ def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = F
     bar = Progress(plant.samples, sc.run.period_s, enabled=progress)
     with open_session(net) as session:
         fabric = stop.fabric = Fabric(session, keys, PLANT)
-        _attach(fabric, ep, plant, keys)
+        _attach(fabric, plant, keys)
         loop = _Loop(fabric, ep, plant, keys, stop, opts, bar)
         try:
             fabric.wait_alive(peers, opts.startup_timeout_s, loop.control)
@@ -194,6 +195,9 @@ def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = F
         rep = report.build(sc, trace, ledgers, wall, "zenoh", extra)
         if monitored and rep is not None:
             fabric.put(keys.report, encode_report(rep))
+            # the monitor finishes its recording before observer and controller leave: under
+            # compose's --exit-code-from, the first container to exit stops all the others
+            fabric.wait_gone({MONITOR}, opts.monitor_finish_s if error is None else grace)
         fabric.put(keys.sync("end"), b"")
         fabric.wait_gone(peers, timeout_s=grace)  # so that none mistakes our exit for a crash
         fabric.close()
@@ -232,19 +236,15 @@ class _Loop:
 
     def control(self, item: tuple[int, str, Any]) -> None:
         """Everything that is not control-link data."""
-        tag, key, value = item
+        tag, key, _ = item
         self.fabric.track(item)
-        if tag == QUERY:
-            self.fabric.reply(value, _stats(self.ep))
-        elif tag == GONE and key in PEERS and self._up(key):
+        if tag == GONE and key in PEERS and self._up(key):
             self._fault(key, "left")
             self.fabric.send(self.ep.outgoing(self.plant.peer_lost(key)))
         elif tag == ALIVE and key in PEERS and not self._up(key):
             self.fabric.wait_matched(self.opts.rematch_s)   # its subscriptions reach us first
             self._fault(key, "came back")
             self.plant.peer_back(key)
-        elif tag == END:
-            log.warning("another plant ended run %s", self.keys.run_id)
 
     def lockstep(self, timeout_s: float) -> None:
         fabric, ep, plant = self.fabric, self.ep, self.plant
