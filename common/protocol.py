@@ -95,6 +95,12 @@ class Truth(NamedTuple):
 Message = Measurement | Estimate | Sample | Command | NoCommand | Truth
 
 
+def ident(msg: Message) -> int:
+    """What tells a message from the others of its key: its seq on the per-joint links, else its
+    sample index. A message sent again keeps it."""
+    return msg.seq if type(msg) in (Sample, Command, NoCommand) else msg.k  # type: ignore[union-attr]
+
+
 class Rejected(ValueError):
     """A well-formed message a node refuses (stale, duplicate, unexpected); `reason` is counted."""
 

@@ -34,6 +34,7 @@ class ControllerNode:
     name: str = CONTROLLER
     subscriptions: tuple[str, ...] = (SAMPLE,)
     publications: tuple[str, ...] = (COMMAND, NOCOMMAND)
+    answers_repeats = True      # a sample sent again gets the same command again
 
     def __init__(self, traj: SumOfSines, laws: tuple[JointLaws, ...], lockstep: bool = True):
         self.traj, self.laws = traj, laws

@@ -19,6 +19,7 @@ class ObserverNode:
     name: str = OBSERVER
     subscriptions: tuple[str, ...] = (MEASUREMENT,)
     publications: tuple[str, ...] = (ESTIMATE,)
+    answers_repeats = True      # a measurement sent again gets the same estimate again
 
     def __init__(self, fxo: FixedTimeObserver):
         self.fxo = fxo

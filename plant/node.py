@@ -101,6 +101,7 @@ class PlantNode:
         self.h, self.substeps, self.samples = period_s, substeps, samples
         self.trace = Trace(self.h)
         self.limits = limits
+        self._sent: list[Out] = []
         self.outage = outage            # (first sample without the controller, sample it is back)
         self.faults: list[dict[str, object]] = []    # the scripted ones
         self.stopped: str | None = None   # why the run ended before its last sample
@@ -161,6 +162,7 @@ class PlantNode:
         self._fired, self._x_d, self._e_p, self._e_nu = self.sensor.check(t, self.q, self.qd)
         outs: list[Out] = [(MEASUREMENT, None,
                             Measurement(k, t, self.q, self.qd, self._qdd, self.tau_prev))]
+        self._sent = outs               # what `unanswered` publishes again
         if not self.controller_up:
             self.outage_samples += 1
             return outs
@@ -267,6 +269,13 @@ class PlantNode:
                 "reordered_commands": self.reordered_commands,
                 "commands_in_flight_at_end": len(self._pending),
                 "brake_max_abs_hold_error": list(self.actuator.hold_error)}
+
+    def unanswered(self) -> list[Out]:
+        """What this sample still waits an answer to, to be published again as it was: the
+        measurement without its estimate, the samples of joints without their command."""
+        return [o for o in self._sent
+                if (o[0] == MEASUREMENT and self._w_hat is None and self.observer_up)
+                or (o[0] == SAMPLE and o[1] is not None and self._outstanding[o[1]])]
 
     def waiting_for(self) -> str:
         """What the lockstep is waiting on, for error messages."""

@@ -70,8 +70,8 @@ def tokens(router: Router, run_id: str) -> set[str]:
     from etc_cosim.wire.transport import NetConfig, open_session
 
     with open_session(NetConfig("client", (), (router.endpoint,))) as s:
-        replies = s.liveliness().get(f"etc/{run_id}/alive/*", timeout=2.0)
-        return {str(r.ok.key_expr).rsplit("/", 1)[-1] for r in replies if r.ok is not None}
+        replies = s.liveliness().get(f"etc/{run_id}/alive/*/*", timeout=2.0)
+        return {str(r.ok.key_expr).rsplit("/", 2)[-2] for r in replies if r.ok is not None}
 
 
 def wait_for_token(router: Router, run_id: str, node: str, present: bool = True,

@@ -24,6 +24,11 @@ class Options:
     apply_at: float = 0.5              # realtime: the servo runs at t_k + apply_at h at the latest
     pin_cpu: int | None = 0            # one CPU for every role: cheaper wake-ups (README)
     # -- the roles -----------------------------------------------------------------------
+    resend_s: float = 0.2              # lockstep: silence after which the plant publishes again
+                                       # what is unanswered (a message may die with a router)
+    grace_s: float = 0.5               # lockstep: a role whose token vanished is lost only if
+                                       # it stays gone this long (a client moving to another
+                                       # router reappears within milliseconds)
     gather_s: float = 5.0              # the plant's wait for the others' counters at the end
     gather_failed_s: float = 2.0       # the same after a failed run: a peer may be silent
     rematch_s: float = 10.0            # a returning controller: wait for its subscriptions

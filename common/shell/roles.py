@@ -112,9 +112,19 @@ def serve_responder(sc: Scenario, role: str, net: NetConfig, opts: Options) -> i
         fabric.announce(opts.startup_timeout_s)
         log.info("%s live on %s", role, keys.root)
         code = 0
+        plant_gone: float | None = None   # the plant's token vanished then: left, or moved?
+        grace = opts.grace_s if opts.clock == "lockstep" else 0.0
         while not stop.flag:
             due = ep.next_due()
-            item = fabric.next(None if due is None else max(0.0, due - time.perf_counter()))
+            wait = None if due is None else max(0.0, due - time.perf_counter())
+            if plant_gone is not None:
+                wait = max(0.0, plant_gone + grace - time.monotonic())
+                if wait == 0.0:
+                    print(f"etc-cosim {role}: the plant left {keys.root} without ending the run",
+                          file=sys.stderr)
+                    code = 3
+                    break
+            item = fabric.next(wait)
             fabric.send(ep.release())
             if item is None:
                 continue
@@ -128,10 +138,9 @@ def serve_responder(sc: Scenario, role: str, net: NetConfig, opts: Options) -> i
             else:
                 fabric.track(item)
                 if tag == GONE and key == PLANT:
-                    print(f"etc-cosim {role}: the plant left {keys.root} without ending the run",
-                          file=sys.stderr)
-                    code = 3
-                    break
+                    plant_gone = time.monotonic()
+                elif tag == ALIVE and key == PLANT:
+                    plant_gone = None
         fabric.close()
     return code
 
@@ -225,6 +234,10 @@ class _Loop:
         self.fabric, self.ep, self.plant, self.keys, self.stop = fabric, ep, plant, keys, stop
         self.opts, self.progress = opts, progress
         self.faults: list[dict[str, Any]] = []
+        # peers whose token vanished: when, and which process held it; lost once gone for the
+        # grace (lockstep), unless that very process reappears (it moved to another router)
+        self.grace_s = opts.grace_s if opts.clock == "lockstep" else 0.0
+        self._gone: dict[str, tuple[float, str]] = {}
 
     def _up(self, node: str) -> bool:
         return self.plant.controller_up if node == CONTROLLER else self.plant.observer_up
@@ -236,25 +249,56 @@ class _Loop:
 
     def control(self, item: tuple[int, str, Any]) -> None:
         """Everything that is not control-link data."""
-        tag, key, _ = item
+        tag, key, instance = item
         self.fabric.track(item)
-        if tag == GONE and key in PEERS and self._up(key):
-            self._fault(key, "left")
-            self.fabric.send(self.ep.outgoing(self.plant.peer_lost(key)))
+        if tag == GONE and key in PEERS and self._up(key) and key not in self.fabric.alive:
+            self._gone.setdefault(key, (time.monotonic(), instance))
+            self.check_gone()
+        elif tag == ALIVE and key in self._gone:
+            if self._gone.pop(key)[1] == instance:
+                log.info("the %s moved to another router", key)   # it did not leave
+            else:                                   # a new process replaced it
+                self._lost(key)
+                self.control(item)
         elif tag == ALIVE and key in PEERS and not self._up(key):
             self.fabric.wait_matched(self.opts.rematch_s)   # its subscriptions reach us first
             self._fault(key, "came back")
             self.plant.peer_back(key)
 
+    def check_gone(self) -> None:
+        """A peer gone for longer than the grace is lost: the plant's safe policy takes over."""
+        now = time.monotonic()
+        for node, (since, _) in list(self._gone.items()):
+            if now - since >= self.grace_s:
+                del self._gone[node]
+                self._lost(node)
+
+    def _lost(self, node: str) -> None:
+        self._fault(node, "left")
+        self.fabric.send(self.ep.outgoing(self.plant.peer_lost(node)))
+
+    def _wait_s(self) -> float:
+        """How long the lockstep may wait for the next item before it acts itself."""
+        if not self._gone:
+            return self.opts.resend_s
+        first = min(since for since, _ in self._gone.values())
+        return max(0.0, min(self.opts.resend_s, first + self.grace_s - time.monotonic()))
+
     def lockstep(self, timeout_s: float) -> None:
         fabric, ep, plant = self.fabric, self.ep, self.plant
         fabric.send(ep.start())
+        heard = time.monotonic()
         while not plant.done and not self.stop.flag:
-            item = fabric.next(timeout_s)
+            item = fabric.next(self._wait_s())
+            self.check_gone()
             if item is None:
-                raise TransportError(f"no answer for {timeout_s:g} s at sample {plant.k}: "
-                                     f"waiting for {plant.waiting_for()}")
+                if time.monotonic() - heard >= timeout_s:
+                    raise TransportError(f"no answer for {timeout_s:g} s at sample {plant.k}: "
+                                         f"waiting for {plant.waiting_for()}")
+                fabric.send(ep.resend(plant.unanswered()))   # at least once: idempotent
+                continue
             if item[0] == DATA:
+                heard = time.monotonic()
                 fabric.send(ep.deliver(item[1], item[2]))
                 self.progress.update(plant.k)
             else:

@@ -2,6 +2,13 @@
 
 Both transports (the in-memory bus and Zenoh) run every node through an Endpoint, so the
 node code, the wire bytes and the counters are the same whichever carries them.
+
+Delivery is at least once, handling idempotent: a message can die with a router, so the plant
+publishes again what is unanswered, under the same sample index or sequence number. An endpoint
+that receives again the last message it handled on a key drops the repeat (counted as
+deduplicated) and, for a node that answers (`answers_repeats`: observer, controller), sends again
+the answer it gave (counted as re-sent): a repeat never reaches the node, so it cannot change the
+run.
 """
 
 from __future__ import annotations
@@ -11,7 +18,7 @@ import heapq
 import logging
 from collections.abc import Callable
 
-from etc_cosim.protocol import Message, Node, Out, Rejected
+from etc_cosim.protocol import Message, Node, Out, Rejected, ident
 from etc_cosim.wire.impair import LinkModel
 from etc_cosim.wire.keys import Keys
 from etc_cosim.wire.ledger import Ledger
@@ -36,6 +43,10 @@ class Endpoint:
         self._order = 0
         # told of every message handed to the node (link, joint, lost on the way)
         self.observe: Callable[[str, int | None, bool], None] | None = None
+        # per key: the identity (k or seq) of the last message handled, and what answered it
+        self._last: dict[tuple[str, int | None], int] = {}
+        self._answer: dict[tuple[str, int | None], list[Wire]] = {}
+        self._answers = bool(getattr(node, "answers_repeats", False))
 
     def start(self) -> list[Wire]:
         return self.outgoing(self.node.start())
@@ -49,8 +60,13 @@ class Endpoint:
         link, joint = route
         try:
             msg = self.codec.decode(link, payload, joint)
+            key_ident = ident(msg)
+            if self._last.get((link, joint)) == key_ident:
+                return self._repeat(link, joint)
             if self.impair and (model := self.impair.get(link)) is not None:
-                return self._impaired(model, link, msg, len(payload))
+                wires = self._impaired(model, link, msg, len(payload))
+                self._handled(link, joint, key_ident, wires)
+                return wires
             outs = self.node.handle(link, msg)
             if self.observe is not None:
                 self.observe(link, joint, False)
@@ -63,7 +79,30 @@ class Endpoint:
             log.warning("%s could not compute with a payload on %s: %s", self.node.name, key, exc)
             return []
         self.ledger.count_received(link, joint, len(payload))
-        return self.outgoing(outs)
+        wires = self.outgoing(outs)
+        self._handled(link, joint, key_ident, wires)
+        return wires
+
+    def _handled(self, link: str, joint: int | None, ident: int, wires: list[Wire]) -> None:
+        self._last[(link, joint)] = ident
+        if self._answers:
+            self._answer[(link, joint)] = wires
+
+    def _repeat(self, link: str, joint: int | None) -> list[Wire]:
+        """The last message of this key, again: drop it; a node that answers answers again."""
+        self.ledger.deduplicated[(link, joint)] += 1
+        wires = self._answer.get((link, joint), [])
+        for key, _ in wires:
+            self.ledger.resent[self.keys.route(key) or ("unknown", None)] += 1
+        return wires
+
+    def resend(self, outs: list[Out]) -> list[Wire]:
+        """Encode again what the node sent before (same k, same seq), counted as re-sent."""
+        wires = []
+        for link, joint, msg in outs:
+            self.ledger.resent[(link, joint)] += 1
+            wires.append((self.keys.key(link, joint), self.codec.encode(msg)))
+        return wires
 
     def _impaired(self, model: LinkModel, link: str, msg: Message, nbytes: int) -> list[Wire]:
         j, seq = msg.joint, msg.seq  # type: ignore[union-attr]  # gated links only

@@ -77,8 +77,10 @@ class Keys:
     def stats(self, node: str) -> str:
         return f"{self.root}/stats/{node}"
 
-    def alive(self, node: str) -> str:
-        return f"{self.root}/alive/{node}"
+    def alive(self, node: str, instance: str = "*") -> str:
+        """The liveliness token of one process of `node` (one per start, so that a role that
+        moved to another router can be told from a new process of it)."""
+        return f"{self.root}/alive/{node}/{instance}"
 
     def sync(self, what: str) -> str:
         return f"{self.root}/sync/{what}"

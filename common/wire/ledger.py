@@ -13,6 +13,8 @@ class Ledger:
         self.rejected: Counter[tuple[str, int | None, str]] = Counter()   # link, joint, reason
         self.lost: Counter[tuple[str, int | None]] = Counter()        # dropped by an impairment
         self.duplicated: Counter[tuple[str, int | None]] = Counter()  # extra copies delivered
+        self.resent: Counter[tuple[str, int | None]] = Counter()      # sent again, same seq
+        self.deduplicated: Counter[tuple[str, int | None]] = Counter()  # repeats dropped here
 
     def count_sent(self, link: str, joint: int | None, nbytes: int) -> None:
         c = self.sent.get((link, joint))
@@ -43,6 +45,9 @@ class Ledger:
             "lost": [[lk, j, c] for (lk, j), c in sorted(self.lost.items(), key=_order)],
             "duplicated": [[lk, j, c]
                            for (lk, j), c in sorted(self.duplicated.items(), key=_order)],
+            "resent": [[lk, j, c] for (lk, j), c in sorted(self.resent.items(), key=_order)],
+            "deduplicated": [[lk, j, c]
+                             for (lk, j), c in sorted(self.deduplicated.items(), key=_order)],
         }
 
 

@@ -44,7 +44,7 @@ _FIELDS = {
     TRUTH: frozenset({"v", "kind", "run", "k", "x_d", "e_p", "e_nu", "w", "tau"}),
 }
 _OPTIONAL = {COMMAND: frozenset({"phi_p", "u_nu"})}
-LEDGER_FIELDS = {"sent", "received", "rejected", "lost", "duplicated"}
+LEDGER_FIELDS = {"sent", "received", "rejected", "lost", "duplicated", "resent", "deduplicated"}
 
 
 class SchemaError(ValueError):

@@ -13,7 +13,9 @@ import contextlib
 import dataclasses
 import json
 import logging
+import os
 import queue
+import secrets
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -117,15 +119,18 @@ class Fabric:
         self._entities: list[Any] = []          # keep every declared entity alive
         self._pubs: dict[str, zenoh.Publisher] = {}
         self._awaited: list[str] = []           # publishers `wait_matched` waits for
-        self.alive: set[str] = set()
+        self.alive: set[str] = set()            # nodes with a token
+        self._tokens: dict[str, set[str]] = {}  # node -> the instances holding a token
+        self.instance = f"{os.getpid()}-{secrets.token_hex(4)}"   # this process, this start
         put = self.inbox.put
 
         def on_alive(s: zenoh.Sample) -> None:
-            node = str(s.key_expr).rsplit("/", 1)[-1]
-            put((GONE if s.kind == zenoh.SampleKind.DELETE else ALIVE, node, None))
+            node, instance = str(s.key_expr).rsplit("/", 2)[-2:]
+            put((GONE if s.kind == zenoh.SampleKind.DELETE else ALIVE, node, instance))
 
         live = session.liveliness()
-        self._entities.append(live.declare_subscriber(keys.alive("*"), on_alive, history=True))
+        self._entities.append(live.declare_subscriber(keys.alive("*", "*"), on_alive,
+                                                      history=True))
 
     # -- declarations ---------------------------------------------------------------------
     # Each role declares only what the router's access control lets it declare: a denied
@@ -179,7 +184,8 @@ class Fabric:
     def announce(self, timeout_s: float) -> None:
         """Wait until every publisher has a subscriber, then declare this node alive."""
         self.wait_matched(timeout_s)
-        self._entities.append(self.session.liveliness().declare_token(self.keys.alive(self.name)))
+        self._entities.append(self.session.liveliness().declare_token(
+            self.keys.alive(self.name, self.instance)))
 
     # -- traffic ---------------------------------------------------------------------------
 
@@ -228,11 +234,11 @@ class Fabric:
             self.track(item)
 
     def track(self, item: tuple[int, str, Any]) -> None:
-        tag, node, _ = item
-        if tag == ALIVE:
-            self.alive.add(node)
-        elif tag == GONE:
-            self.alive.discard(node)
+        tag, node, instance = item
+        if tag in (ALIVE, GONE):
+            tokens = self._tokens.setdefault(node, set())
+            (tokens.add if tag == ALIVE else tokens.discard)(instance)
+            (self.alive.add if tokens else self.alive.discard)(node)
 
     def gather(self, names: Iterable[str], timeout_s: float) -> dict[str, bytes]:
         """Ask each named node for its counters; missing answers are simply absent."""

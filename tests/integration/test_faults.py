@@ -11,6 +11,7 @@ import time
 import numpy as np
 import pytest
 
+from etc_cosim.shell.options import DEFAULTS
 from tests.helpers import wait_for_samples
 
 
@@ -35,7 +36,12 @@ def test_a_killed_controller_is_replaced_and_the_run_recovers(tmp_path, router, 
     rep = json.loads((tmp_path / "k.json").read_text())
     events = rep["faults"]["events"]
     assert [e["event"] for e in events] == ["left", "came back"], events
-    assert events[0]["wall_time"] - killed_at < 0.05, "noticed within 50 ms of the crash"
+    # in lockstep a vanished token is a loss once gone for the grace, or as soon as another
+    # process of the role shows up (a client that moved to another router shows its own again)
+    noticed = events[0]["wall_time"] - killed_at
+    assert noticed < DEFAULTS.grace_s + 0.1, "noticed within the grace"
+    if noticed < DEFAULTS.grace_s:
+        assert events[1]["wall_time"] - events[0]["wall_time"] < 0.1, "its replacement told"
     assert rep["faults"]["on_controller_loss"] == policy
     assert rep["plant"]["outage_samples"] > 0
     assert "the controller left at sample" in out and "came back" in out
@@ -98,7 +104,7 @@ def test_a_hung_controller_is_declared_gone_within_the_lease(tmp_path, router, p
     rep = json.loads((tmp_path / "h.json").read_text())
     left = rep["faults"]["events"][0]
     assert left["node"] == "controller" and left["event"] == "left"
-    assert left["wall_time"] - stopped_at < lease_ms / 1000 + 0.5
+    assert left["wall_time"] - stopped_at < lease_ms / 1000 + DEFAULTS.grace_s + 0.5
     assert rep["samples"] == [30_000, 30_000]
 
 
