@@ -130,11 +130,15 @@ def test_a_refused_payload_is_counted_under_its_key_and_reason():
     keys, codec = Keys("seq", 2), Codec("seq", 2)
     ep = Endpoint(wiring.controller(SC), codec, keys)
     assert ep.deliver(keys.sample[1], codec.encode(_sample(0, joint=1)))
+    answer = ep.deliver(keys.sample[1], codec.encode(_sample(1, joint=1)))
     assert ep.deliver(keys.sample[1], codec.encode(_sample(5, joint=1))) == []
     assert ep.deliver(keys.sample[1], codec.encode(_sample(0, joint=1))) == []
+    # the last one again is a repeat, not a refusal: dropped, and answered again as it was
+    assert ep.deliver(keys.sample[1], codec.encode(_sample(1, joint=1))) == answer
     assert ep.deliver(keys.sample[0], b"\xc1") == []
     assert ep.deliver(keys.sample[1], codec.encode(_sample(0, joint=0))) == []
     led = ep.ledger.to_dict()
+    assert led["deduplicated"] == [["sample", 1, 1]] and led["resent"] == [["command", 1, 1]]
     assert led["rejected"] == [["sample", 0, "malformed", 1], ["sample", 1, "future", 1],
                                ["sample", 1, "joint", 1], ["sample", 1, "stale", 1]]
     assert report._rejections({"controller": led}) == {"controller": {
