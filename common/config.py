@@ -169,6 +169,7 @@ class ObserverConfig:
     eps2pp: float = 1.0
     gamma: float = 0.5
     chi1_update: str = "trapezoid"     # "euler" stalls near 1e-5 N m at h = 1 ms
+    enabled: bool = True               # false: the ablation without observer, w_hat = 0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -182,6 +183,7 @@ class ObserverConfig:
 
 Gain = float | tuple[float, ...]   # one number for every joint, or one per joint
 GAINS = tuple(f"k{i}" for i in range(1, 9))
+LAWS = ("fixed_time", "linear")
 
 
 def per_joint(value: Gain, n: int) -> tuple[float, ...]:
@@ -206,12 +208,19 @@ class ControlConfig:
     initial_jump: str = "none"         # ASSUMPTION: no phi_p jump fed forward at t = 0
     on_controller_loss: str = "hold"   # safe policy: "hold" the last commands, or "gravity":
                                        # tau = G(x) - w_hat, no feedback terms
+    # The ablation "linear": phi_p(e) = -k_p e and phi_nu(e) = -k_nu e through the same servo
+    # and triggers (a computed-torque PD). The defaults are the secants of the paper's laws at
+    # |e| = 0.1 rad (the initial error): the same effort there, weaker below it.
+    law: str = "fixed_time"
+    k_p: Gain = 5.59
+    k_nu: Gain = 0.077
 
     def __post_init__(self) -> None:
-        for name in GAINS:
+        for name in (*GAINS, "k_p", "k_nu"):
             value = getattr(self, name)
             _check(all(v > 0 for v in per_joint(value, 1)), f"control.{name}", value,
                    "must be > 0")
+        _check(self.law in LAWS, "control.law", self.law, "expected 'fixed_time' or 'linear'")
         _check(0 < self.m < self.n, "control.m", self.m, f"needs 0 < m < n = {self.n}")
         _check(self.initial_jump in ("none", "from_zero"), "control.initial_jump",
                self.initial_jump, "expected 'none' or 'from_zero'")
@@ -219,20 +228,74 @@ class ControlConfig:
                self.on_controller_loss, "expected 'hold' or 'gravity'")
 
 
+TRIGGER_KINDS = ("paper", "periodic", "relative", "dynamic", "deadband")
+# The parameters each kind needs, and for which loop: (setting, loops, allowed range). A number
+# setting left at 0 is not set.
+TRIGGER_PARAMETERS: dict[str, tuple[tuple[str, str, str], ...]] = {
+    "paper": (("rho_p", "p", "(0, 1)"), ("rho_nu", "nu", "(0, 1)")),
+    "periodic": (("period_samples", "p nu", ">= 1"),),
+    "relative": (("sigma", "p nu", "(0, 1)"),),
+    "dynamic": (("rho_p", "p", "(0, 1)"), ("rho_nu", "nu", "(0, 1)"),
+                ("dynamic_lambda", "p nu", "> 0"), ("dynamic_theta", "p nu", "> 0")),
+    "deadband": (("delta_p", "p", "> 0"), ("delta_nu", "nu", "> 0")),
+}
+
+
 @dataclass(frozen=True)
 class TriggerConfig:
+    """ETM-p and ETM-nu: which policy decides an event, and its parameters.
+
+    `kind` sets both triggers; `kind_p` or `kind_nu`, when given, overrides it for one.
+    """
+
     etc: bool = True                   # false: every sample updates both loops (no-ETC)
-    rho_p: Gain = (0.1, 0.4)           # a number for every joint, or one per joint
+    kind: str = "paper"                # paper (28)/(38), periodic, relative, dynamic, deadband
+    kind_p: str = ""                   # ETM-p's own kind ("": trigger.kind)
+    kind_nu: str = ""                  # ETM-nu's own kind ("": trigger.kind)
+    rho_p: Gain = (0.1, 0.4)           # paper, dynamic: a number for every joint, or one per joint
     rho_nu: Gain = (0.1, 0.4)
+    period_samples: int = 1            # periodic: every N samples (1: every sample, no-ETC)
+    sigma: Gain = 0.0                  # relative: |e - e(t_k)| >= sigma |e|, in (0, 1)
+    dynamic_lambda: Gain = 0.0         # dynamic: eta' = -lambda eta + (Theta - |z|) [1/s]
+    dynamic_theta: Gain = 0.0          # dynamic: fire when eta + theta (Theta - |z|) < 0 [s]
+    delta_p: Gain = 0.0                # deadband: |q - q(t_k)| >= delta_p [rad]
+    delta_nu: Gain = 0.0               # deadband: |q' - q'(t_k)| >= delta_nu [rad/s]
     resend_after: int = 0              # beyond the paper: re-sample a joint whose command has
                                        # not arrived within this many samples (0: off)
 
     def __post_init__(self) -> None:
         _check(self.resend_after >= 0, "trigger.resend_after", self.resend_after, "must be >= 0")
-        for name in ("rho_p", "rho_nu"):
+        kinds = ", ".join(repr(k) for k in TRIGGER_KINDS)
+        _check(self.kind in TRIGGER_KINDS, "trigger.kind", self.kind, f"expected one of {kinds}")
+        for name in ("kind_p", "kind_nu"):
             value = getattr(self, name)
-            _check(all(0 < v < 1 for v in per_joint(value, 1)), f"trigger.{name}", value,
-                   "entries must be in (0, 1)")
+            _check(value in ("", *TRIGGER_KINDS), f"trigger.{name}", value,
+                   f"expected one of {kinds}, or \"\" for trigger.kind")
+        _check(self.period_samples >= 1, "trigger.period_samples", self.period_samples,
+               "must be >= 1")
+        for name in ("rho_p", "rho_nu", "sigma"):
+            value = getattr(self, name)
+            unset_ok = name == "sigma"
+            _check(all(0 < v < 1 or (unset_ok and v == 0) for v in per_joint(value, 1)),
+                   f"trigger.{name}", value,
+                   "entries must be in (0, 1)" + (" (0: not set)" if unset_ok else ""))
+        for name in ("dynamic_lambda", "dynamic_theta", "delta_p", "delta_nu"):
+            value = getattr(self, name)
+            _check(all(v >= 0 for v in per_joint(value, 1)), f"trigger.{name}", value,
+                   "entries must be > 0 (0: not set)")
+        for loop in ("p", "nu"):
+            which = f"kind_{loop}" if getattr(self, f"kind_{loop}") else "kind"
+            kind = getattr(self, which)
+            for name, loops, allowed in TRIGGER_PARAMETERS[kind]:
+                value = getattr(self, name)
+                _check(loop not in loops.split() or isinstance(value, int)
+                       or all(v != 0 for v in per_joint(value, 1)), f"trigger.{name}", value,
+                       f"not set, and trigger.{which} = {kind!r} needs it (entries {allowed}, "
+                       "a number or one per joint)")
+
+    def kind_of(self, loop: str) -> str:
+        """The kind of ETM-p (loop "p") or ETM-nu ("nu")."""
+        return getattr(self, f"kind_{loop}") or self.kind
 
 
 @dataclass(frozen=True)
@@ -299,6 +362,17 @@ class SweepConfig:
 
 
 @dataclass(frozen=True)
+class CompareConfig:
+    """`etc-cosim compare`: the variants (axes as for sweep) and when the settling is over."""
+
+    vary: tuple[str, ...] = ()
+    settle_s: float = 10.0             # worst |e_p| is taken from this time on
+
+    def __post_init__(self) -> None:
+        _check(self.settle_s >= 0, "compare.settle_s", self.settle_s, "must be >= 0")
+
+
+@dataclass(frozen=True)
 class MonteCarloConfig:
     """`etc-cosim montecarlo`: how many runs, the master seed, and what each run draws."""
 
@@ -323,6 +397,7 @@ class Scenario:
     impair: ImpairConfig = field(default_factory=ImpairConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     sweep: SweepConfig = field(default_factory=SweepConfig)
+    compare: CompareConfig = field(default_factory=CompareConfig)
     montecarlo: MonteCarloConfig = field(default_factory=MonteCarloConfig)
 
     def __post_init__(self) -> None:
@@ -333,7 +408,9 @@ class Scenario:
         _per_joint("initial.qd", self.initial.qd, n)
         _per_joint("trajectory.offset", self.trajectory.offset, n)
         _per_joint("trajectory.amplitude", self.trajectory.amplitude, n)
-        for section, names in (("trigger", ("rho_p", "rho_nu")), ("control", GAINS)):
+        trigger_gains = ("rho_p", "rho_nu", "sigma", "dynamic_lambda", "dynamic_theta",
+                         "delta_p", "delta_nu")
+        for section, names in (("trigger", trigger_gains), ("control", (*GAINS, "k_p", "k_nu"))):
             for name in names:
                 value = getattr(getattr(self, section), name)
                 if not isinstance(value, float):

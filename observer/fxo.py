@@ -93,3 +93,14 @@ class FixedTimeObserver:
             c2h_new.append(c2n)
         self.chi1_hat, self.chi2_hat = tuple(c1h_new), tuple(c2h_new)
         return w_hat
+
+
+class NoObserver:
+    """The observer switched off (an ablation): w_hat = 0 at every sample, so the servo (36)
+    compensates nothing."""
+
+    def __init__(self, n: int):
+        self._zero = (0.0,) * n
+
+    def update(self, x: Vec, nu: Vec, qdd: Vec, tau_prev: Vec) -> Vec:
+        return self._zero

@@ -1,8 +1,9 @@
-"""The observer node: one estimate w_hat (19) for every measurement, in sample order."""
+"""The observer node: one estimate w_hat (19) for every measurement, in sample order (w_hat = 0
+with the observer switched off)."""
 
 from __future__ import annotations
 
-from etc_cosim.observer.fxo import FixedTimeObserver
+from etc_cosim.observer.fxo import FixedTimeObserver, NoObserver
 from etc_cosim.protocol import (
     ESTIMATE,
     MEASUREMENT,
@@ -20,7 +21,7 @@ class ObserverNode:
     subscriptions: tuple[str, ...] = (MEASUREMENT,)
     publications: tuple[str, ...] = (ESTIMATE,)
 
-    def __init__(self, fxo: FixedTimeObserver):
+    def __init__(self, fxo: FixedTimeObserver | NoObserver):
         self.fxo = fxo
         self._next_k: int | None = None   # the first measurement sets it: one may join mid-run
 

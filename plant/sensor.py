@@ -2,20 +2,40 @@
 
 Per joint, in the paper's order: ETM-p on e_p = x - x_d; then alpha_nu (26) from the joint's
 latest event-sampled e_p(t_k); then ETM-nu on e_nu = nu - alpha_nu. Each joint has its own
-trigger, last event and held error. Both fire at t = 0; with ETC off both fire every sample.
+triggers, last events and held law outputs. Both fire at t = 0; with ETC off both fire every
+sample. Which rule decides an event is the trigger's policy (`etc_cosim.core.triggers`, the
+paper's (28)/(38) by default); the law outputs it guards are always the joint's own laws.
 """
 
 from __future__ import annotations
 
 from etc_cosim.core.arm import Vec
-from etc_cosim.core.laws import JointLaws, phi_and_trigger
+from etc_cosim.core.laws import JointLaws, phi_and_part
 from etc_cosim.core.trajectory import SumOfSines
+from etc_cosim.core.triggers import Paper, Trigger
 
 
 class Sensor:
-    def __init__(self, traj: SumOfSines, laws: tuple[JointLaws, ...], etc: bool):
+    """Both triggers of every joint.
+
+    Parameters
+    ----------
+    traj, laws
+        x_d and each joint's laws (with rho_p and rho_nu of the paper's triggers).
+    etc
+        False: every sample fires both triggers (no ETC).
+    triggers
+        Per joint, the policies of (ETM-p, ETM-nu); default the paper's (28) and (38).
+    """
+
+    def __init__(self, traj: SumOfSines, laws: tuple[JointLaws, ...], etc: bool,
+                 triggers: tuple[tuple[Trigger, Trigger], ...] | None = None):
         n = len(laws)
         self.traj, self.laws, self.etc = traj, laws, etc
+        self.triggers = triggers if triggers is not None else tuple(
+            (Paper(law.rho_p, law.p.k_0), Paper(law.rho_nu, law.nu.k_0)) for law in laws)
+        if len(self.triggers) != n:
+            raise ValueError(f"{len(self.triggers)} pairs of triggers for {n} joints")
         self._phi_p_k = [0.0] * n     # phi_p(e_p(t_k)) of the last ETM-p event
         self._phi_nu_k = [0.0] * n    # phi_nu(e_nu(t_k)) of the last ETM-nu event
         self._started = False
@@ -36,14 +56,15 @@ class Sensor:
         fired, e_p, e_nu = [], [], []
         for j, law in enumerate(self.laws):
             force = force_all or j in self._force
+            trig_p, trig_nu = self.triggers[j]
             ep = q[j] - xd[j]
-            phi_p, y_p = phi_and_trigger(ep, self._phi_p_k[j], law.rho_p, law.p)  # (27)-(28)
-            p = force or y_p >= 0.0                                                 # (29)
+            phi_p, part = phi_and_part(ep, law.p)
+            p = trig_p.fire(ep, q[j], phi_p - self._phi_p_k[j], part, force)   # (27)-(29)
             if p:
                 self._phi_p_k[j] = phi_p
             env = qd[j] - (vd[j] + self._phi_p_k[j])  # e_nu = nu - alpha_nu (26)
-            phi_nu, y_nu = phi_and_trigger(env, self._phi_nu_k[j], law.rho_nu, law.nu)  # (37)-(38)
-            v = force or y_nu >= 0.0                                                    # (39)
+            phi_nu, part = phi_and_part(env, law.nu)
+            v = trig_nu.fire(env, qd[j], phi_nu - self._phi_nu_k[j], part, force)  # (37)-(39)
             if v:
                 self._phi_nu_k[j] = phi_nu
             fired.append((p, v))

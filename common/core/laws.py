@@ -5,6 +5,9 @@ alpha_nu (26) with gains k1..k4 and the velocity law inside tau (36) with gains 
 trigger functions (28) and (38) share its shape too. The sensor and the controller both call
 these, so a trigger and the law it guards can never disagree.
 
+The linear ablation (`LawGains.linear`) is the same shape with only the linear term:
+phi(e) = -k e, so it runs through the very same functions, servo and triggers.
+
 The paper's gains are diagonal matrices (one value per joint), and so are rho_p and rho_nu:
 `JointLaws` holds one joint's share of them, and a run has one per joint.
 """
@@ -28,6 +31,11 @@ class LawGains:
     @classmethod
     def from_paper(cls, k: tuple[float, float, float, float], m: int, n: int) -> LawGains:
         return cls(k[0], k[1], k[2], k[3], 2.0 - m / n, m / n)
+
+    @classmethod
+    def linear(cls, k: float) -> LawGains:
+        """phi(e) = -k e: the fixed-time law without its power terms and its floor k_0."""
+        return cls(0.0, 0.0, k, 0.0, 1.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -73,11 +81,17 @@ def trigger(z: float, e: float, rho: float, g: LawGains) -> float:
     return abs(z) - rho * (g.k_a * s ** g.a + g.k_b * s ** g.b + g.k_lin * s) - g.k_0
 
 
+def phi_and_part(e: float, g: LawGains) -> tuple[float, float]:
+    """phi(e) and the state part of its triggers' threshold, k_a |e|^a + k_b |e|^b + k_lin |e|,
+    sharing one evaluation of the powers. phi equals `phi(e, g)` operation for operation."""
+    s = abs(e)
+    part = g.k_a * s ** g.a + g.k_b * s ** g.b + g.k_lin * s
+    return (0.0 if e == 0.0 else (-(part + g.k_0) if e > 0.0 else part + g.k_0)), part
+
+
 def phi_and_trigger(e: float, held: float, rho: float, g: LawGains) -> tuple[float, float]:
     """phi(e) and the trigger Y for z = phi(e) - held (27), sharing one evaluation of the powers.
 
     Equal, operation for operation, to `phi(e, g)` and `trigger(phi(e, g) - held, e, rho, g)`."""
-    s = abs(e)
-    part = g.k_a * s ** g.a + g.k_b * s ** g.b + g.k_lin * s
-    p = 0.0 if e == 0.0 else (-(part + g.k_0) if e > 0.0 else part + g.k_0)
+    p, part = phi_and_part(e, g)
     return p, abs(p - held) - rho * part - g.k_0

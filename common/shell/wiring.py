@@ -13,7 +13,8 @@ from etc_cosim.controller.node import ControllerNode
 from etc_cosim.core.arm import ArmModel, LinkParams, TwoLinkArm
 from etc_cosim.core.laws import JointLaws, LawGains
 from etc_cosim.core.trajectory import SumOfSines
-from etc_cosim.observer.fxo import FixedTimeObserver, ObserverGains
+from etc_cosim.core.triggers import Deadband, Dynamic, Paper, Periodic, Relative, Trigger
+from etc_cosim.observer.fxo import FixedTimeObserver, NoObserver, ObserverGains
 from etc_cosim.observer.node import ObserverNode
 from etc_cosim.plant import trace
 from etc_cosim.plant.actuator import Actuator
@@ -93,14 +94,43 @@ def trajectory(sc: Scenario) -> SumOfSines:
 
 
 def joint_laws(sc: Scenario) -> tuple[JointLaws, ...]:
-    """Each joint's share of the diagonal gains k1..k8, rho_p and rho_nu."""
+    """Each joint's share of the diagonal gains k1..k8 (or k_p, k_nu of the linear laws),
+    rho_p and rho_nu."""
     c, n = sc.control, sc.n_joints
-    k = [per_joint(getattr(c, f"k{i}"), n) for i in range(1, 9)]
     rho_p, rho_nu = per_joint(sc.trigger.rho_p, n), per_joint(sc.trigger.rho_nu, n)
+    if c.law == "linear":
+        k_p, k_nu = per_joint(c.k_p, n), per_joint(c.k_nu, n)
+        return tuple(JointLaws(LawGains.linear(k_p[j]), LawGains.linear(k_nu[j]), rho_p[j],
+                               rho_nu[j]) for j in range(n))
+    k = [per_joint(getattr(c, f"k{i}"), n) for i in range(1, 9)]
     return tuple(JointLaws(LawGains.from_paper((k[0][j], k[1][j], k[2][j], k[3][j]), c.m, c.n),
                            LawGains.from_paper((k[4][j], k[5][j], k[6][j], k[7][j]), c.m, c.n),
                            rho_p[j], rho_nu[j])
                  for j in range(n))
+
+
+def triggers(sc: Scenario, laws: tuple[JointLaws, ...]) -> tuple[tuple[Trigger, Trigger], ...]:
+    """Per joint, the policies of ETM-p and ETM-nu (`trigger.kind`, `kind_p`, `kind_nu`)."""
+    t, n = sc.trigger, sc.n_joints
+    values = {name: per_joint(getattr(t, name), n)
+              for name in ("sigma", "dynamic_lambda", "dynamic_theta", "delta_p", "delta_nu")}
+
+    def one(loop: str, j: int) -> Trigger:
+        kind = t.kind_of(loop)
+        law = laws[j].p if loop == "p" else laws[j].nu
+        rho = laws[j].rho_p if loop == "p" else laws[j].rho_nu
+        if kind == "paper":
+            return Paper(rho, law.k_0)
+        if kind == "periodic":
+            return Periodic(t.period_samples)
+        if kind == "relative":
+            return Relative(values["sigma"][j])
+        if kind == "dynamic":
+            return Dynamic(rho, law.k_0, values["dynamic_lambda"][j], values["dynamic_theta"][j],
+                           sc.run.period_s)
+        return Deadband(values[f"delta_{loop}"][j])
+
+    return tuple((one("p", j), one("nu", j)) for j in range(n))
 
 
 def impairments(sc: Scenario, links: tuple[str, ...]) -> dict[str, LinkModel]:
@@ -133,7 +163,8 @@ def plant(sc: Scenario, lockstep: bool = True, truth: bool = False) -> PlantNode
     model = arm_model(sc)
     traj = trajectory(sc)
     dist = disturbance(sc)
-    sensor = Sensor(traj, joint_laws(sc), sc.trigger.etc)
+    laws = joint_laws(sc)
+    sensor = Sensor(traj, laws, sc.trigger.etc, triggers(sc, laws))
     actuator = Actuator(model, traj, sc.run.period_s, sc.control.initial_jump)
     return PlantNode(TrueArm(model, dist), sensor, actuator, period_s=sc.run.period_s,
                      substeps=sc.run.substeps, samples=sc.run.samples, q0=sc.initial.q,
@@ -158,6 +189,8 @@ def disturbance(sc: Scenario) -> Disturbance | None:
 
 def observer(sc: Scenario) -> ObserverNode:
     o = sc.observer
+    if not o.enabled:
+        return ObserverNode(NoObserver(sc.n_joints))
     gains = ObserverGains(o.lambda1, o.lambda2, o.eps1, o.eps1p, o.eps1pp, o.eps2, o.eps2p,
                           o.eps2pp, o.gamma)
     return ObserverNode(FixedTimeObserver(arm_model(sc), gains, sc.run.period_s, o.chi1_update))

@@ -1,0 +1,25 @@
+"""The classical relative-threshold rule of Tabuada (IEEE TAC 2007) on the loop's error:
+
+    fire when |e(t) - e(t_k)| >= sigma |e(t)|
+
+The measurement error is that of the sampled signal itself, e(t) - e(t_k), as in Tabuada's rule
+on the state. (The paper's (28) is already a relative rule on the law's output phi(e) with a
+floor k_0; this one has no floor, so at e = 0 it fires at every sample: the sample period is its
+only bound on the inter-event time.)
+"""
+
+from __future__ import annotations
+
+
+class Relative:
+    def __init__(self, sigma: float):
+        if not 0.0 < sigma < 1.0:
+            raise ValueError(f"sigma = {sigma}: must be in (0, 1)")
+        self.sigma = sigma
+        self._e_k = 0.0
+
+    def fire(self, e: float, y: float, z: float, part: float, force: bool) -> bool:
+        if force or abs(e - self._e_k) >= self.sigma * abs(e):
+            self._e_k = e
+            return True
+        return False
