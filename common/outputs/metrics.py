@@ -64,3 +64,76 @@ def distribution(values: list[float]) -> dict[str, float | int | None]:
     return {"count": int(a.size), "mean": float(a.mean()), "std": float(a.std()),
             "min": float(a.min()), "p5": float(p5), "p50": float(p50), "p95": float(p95),
             "max": float(a.max())}
+
+
+# --- compare: one row per variant --------------------------------------------------------------
+
+GATED_LINKS = ("sample", "command")
+SERIES = ("t", "tau", "e_p")      # what a compare run keeps of its trace, for the overlays
+
+
+def compare_keys() -> tuple[str, ...]:
+    """The columns of a compare row (a failed run has the same ones, NaN)."""
+    link = ("messages", "bytes", "baseline_messages", "baseline_bytes", "saved_messages_pct",
+            "saved_bytes_pct", "messages_per_joint")
+    return (*(f"{lk}_{k}" for lk in GATED_LINKS for k in link),
+            "gated_messages", "iae_e_p_total", "settle_s", "etm_p_events", "etm_nu_events", "iae_e_p",
+            "ise_e_p", "final_abs_e_p", "worst_abs_e_p_after_settle", "max_abs_tau", "tv_tau",
+            "min_iet_p_s", "median_iet_p_s", "min_iet_nu_s", "median_iet_nu_s",
+            "convergence_time_s", "converged")
+
+
+def inter_event_times(fired: np.ndarray, h: float) -> tuple[list[float], list[float]]:
+    """Per joint, the minimum and the median time between successive events (NaN with fewer
+    than two events)."""
+    mins, medians = [], []
+    for j in range(fired.shape[1]):
+        gaps = np.diff(np.flatnonzero(fired[:, j])) * h
+        mins.append(float(gaps.min()) if gaps.size else float("nan"))
+        medians.append(float(np.median(gaps)) if gaps.size else float("nan"))
+    return mins, medians
+
+
+def compare(rep: dict[str, Any], trace: dict[str, np.ndarray], settle_s: float) -> dict[str, Any]:
+    """The figures `etc-cosim compare` shows of one variant; per-joint figures are lists.
+
+    IAE and ISE are h sum_k |e_p(t_k)| and h sum_k e_p(t_k)^2 over every sample (each sample's
+    error held for one period); the total variation of tau is sum_k |tau(t_k+1) - tau(t_k)|;
+    worst |e_p| is the largest from `settle_s` on (NaN if the run ends before)."""
+    t, e_p, tau = trace["t"], trace["e_p"], trace["tau"]
+    h = rep["scenario"]["period_s"]
+    ae = np.abs(e_p)
+    late = t >= settle_s
+    row: dict[str, Any] = {}
+    for lk in GATED_LINKS:
+        link = rep["links"][lk]
+        row.update({f"{lk}_messages": link["sent_messages"], f"{lk}_bytes": link["sent_bytes"],
+                    f"{lk}_baseline_messages": link["baseline_messages"],
+                    f"{lk}_baseline_bytes": link["baseline_bytes"],
+                    f"{lk}_saved_messages_pct": link["saved_messages_pct"],
+                    f"{lk}_saved_bytes_pct": link["saved_bytes_pct"],
+                    f"{lk}_messages_per_joint": [p["sent_messages"] for p in link["per_joint"]]})
+    iae = (ae.sum(axis=0) * h).tolist()
+    min_p, med_p = inter_event_times(trace["etm_p"], h)
+    min_nu, med_nu = inter_event_times(trace["etm_nu"], h)
+    conv = convergence_time(t, e_p)
+    sent = [row[f"{lk}_messages"] for lk in GATED_LINKS]
+    row.update({
+        "gated_messages": None if None in sent else sum(sent),
+        "iae_e_p_total": float(sum(iae)),
+        "settle_s": settle_s,
+        "etm_p_events": trace["etm_p"].sum(axis=0).tolist(),
+        "etm_nu_events": trace["etm_nu"].sum(axis=0).tolist(),
+        "iae_e_p": iae,
+        "ise_e_p": ((e_p ** 2).sum(axis=0) * h).tolist(),
+        "final_abs_e_p": ae[-1].tolist(),
+        "worst_abs_e_p_after_settle": (ae[late].max(axis=0).tolist() if late.any()
+                                       else [float("nan")] * ae.shape[1]),
+        "max_abs_tau": np.abs(tau).max(axis=0).tolist(),
+        "tv_tau": np.abs(np.diff(tau, axis=0)).sum(axis=0).tolist(),
+        "min_iet_p_s": min_p, "median_iet_p_s": med_p,
+        "min_iet_nu_s": min_nu, "median_iet_nu_s": med_nu,
+        "convergence_time_s": conv,
+        "converged": conv == conv,
+    })
+    return row

@@ -126,3 +126,58 @@ def paper_figures(trace: dict[str, np.ndarray], out_dir: Path) -> list[Path]:
     ax.set_title("transmissions against periodic sampling (Fig. 10)")
     save(fig, "messages.png")
     return written
+
+
+def pareto(points: list[tuple[str, float, float]], path: Path,
+           xlabel: str = "gated messages sent (sample + command links)",
+           ylabel: str = "IAE of e_p, summed over joints [rad s]") -> None:
+    """One point per variant (label, messages, IAE), log-log; the variants no other beats on
+    both (fewer messages and a smaller IAE) are joined: the Pareto front."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    shown = [(lb, x, y) for lb, x, y in points if x == x and y == y and x > 0 and y > 0]
+    front = sorted((x, y) for lb, x, y in shown
+                   if not any(x2 <= x and y2 <= y and (x2, y2) != (x, y) for _, x2, y2 in shown))
+    if front:
+        ax.step([x for x, _ in front], [y for _, y in front], "k--", lw=0.8, where="post",
+                label="Pareto front")
+    for i, (lb, x, y) in enumerate(shown):
+        ax.plot(x, y, "o", ms=7, color=f"C{i % 10}")
+        ax.annotate(lb, (x, y), textcoords="offset points", xytext=(6, 4), fontsize=8)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.margins(0.12)                          # room for the labels at the edges
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    left_out = len(points) - len(shown)
+    ax.set_title("messages against tracking error, one point per variant"
+                 + (f" ({left_out} failed or empty, not shown)" if left_out else ""))
+    ax.grid(True, which="both", lw=0.3)
+    if front:
+        ax.legend(loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def overlay(series: list[tuple[str, dict[str, np.ndarray]]], column: str, path: Path,
+            ylabel: str, title: str, log: bool = False) -> None:
+    """One subplot per joint, one line per variant: `column` of each variant's series
+    (label, {"t": ..., column: ...}) against t."""
+    plt = _pyplot()
+    n = max(s[column].shape[1] for _, s in series)
+    fig, axes = plt.subplots(n, 1, figsize=(11, 2.8 * n), squeeze=False, sharex=True)
+    for i, (label, s) in enumerate(series):
+        for j in range(s[column].shape[1]):
+            y = np.abs(s[column][:, j]) + 1e-16 if log else s[column][:, j]
+            axes[j, 0].plot(s["t"], y, lw=0.6, alpha=0.85, color=f"C{i % 10}", label=label)
+    for j in range(n):
+        axes[j, 0].set_ylabel(ylabel.format(j=j + 1))
+        if log:
+            axes[j, 0].set_yscale("log")
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -5,7 +5,10 @@ names the study they belong to (command, transport and the fingerprint of the ba
 study started again reads its rows back and computes only the missing runs; a folder that holds
 another study's rows is refused, never mixed in.
 
-Every cell is written as a JSON scalar (floats as their shortest exact repr, so every figure reads
+A row may come with arrays (a compare run's torque and error series, for the overlays): they go
+to `OUT/series/<key>.npz`, written and synced before the row, so a stored row always has them.
+
+Every cell is written as a JSON value (floats as their shortest exact repr, so every figure reads
 back bit for bit; strings quoted, so a key of digits stays a string). The tables meant for reading
 are the commands' own outputs (`sweep.csv`, `montecarlo.csv`).
 """
@@ -15,8 +18,11 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 
 class StoreError(ValueError):
@@ -39,6 +45,7 @@ class Store:
     def __init__(self, folder: Path, study: dict[str, Any]):
         self.folder, self.study = folder, study
         self.rows_path, self.study_path = folder / "runs.csv", folder / "study.json"
+        self.series_dir = folder / "series"
         self._columns: list[str] | None = None
 
     def open(self, fresh: bool = False) -> dict[str, dict[str, Any]]:
@@ -47,6 +54,7 @@ class Store:
         if fresh:
             self.rows_path.unlink(missing_ok=True)
             self.study_path.unlink(missing_ok=True)
+            shutil.rmtree(self.series_dir, ignore_errors=True)
         if self.study_path.exists():
             try:
                 stored = json.loads(self.study_path.read_text())
@@ -88,8 +96,17 @@ class Store:
             rows[row["key"]] = row
         return rows
 
-    def append(self, row: dict[str, Any]) -> None:
-        """Store one run's row now: written, flushed and synced before the next one."""
+    def append(self, row: dict[str, Any], series: dict[str, np.ndarray] | None = None) -> None:
+        """Store one run's row now: written, flushed and synced before the next one; its arrays,
+        if any, before it."""
+        if series is not None:
+            self.series_dir.mkdir(exist_ok=True)
+            tmp = self.series_dir / f".{row['key']}.npz.part"
+            with open(tmp, "wb") as fh:
+                np.savez_compressed(fh, **series)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, self.series_dir / f"{row['key']}.npz")
         new = self._columns is None
         if new:
             self._columns = list(row)
@@ -103,3 +120,11 @@ class Store:
             w.writerow([_cell(row[c]) for c in self._columns])
             fh.flush()
             os.fsync(fh.fileno())
+
+    def series(self, key: str) -> dict[str, np.ndarray] | None:
+        """The arrays stored with the row of `key` (None if it has none)."""
+        path = self.series_dir / f"{key}.npz"
+        if not path.exists():
+            return None
+        with np.load(path) as data:
+            return {k: data[k] for k in data.files}

@@ -37,37 +37,65 @@ def fingerprint(data: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+FIGURE_SETS = ("study", "compare")    # metrics.study (sweep, montecarlo), metrics.compare
+
+
 @dataclass(frozen=True)
 class Cell:
+    """One run of a study.
+
+    `figures` names what its row keeps: "study" (the sweep's and Monte Carlo's figures) or
+    "compare" (`metrics.compare` from the scenario's compare.settle_s on, and the trace columns
+    `metrics.SERIES` returned beside the row for the overlays).
+    """
+
     params: dict[str, Any]                 # what this cell varies, as the table shows it
     settings: dict[str, Any] = field(repr=False)   # Scenario.to_dict() of the run
     transport: str = "memory"
+    figures: str = "study"
+
+    def __post_init__(self) -> None:
+        if self.figures not in FIGURE_SETS:
+            raise ValueError(f"figures = {self.figures!r}: expected one of {FIGURE_SETS}")
 
     @property
     def key(self) -> str:
         run = {k: v for k, v in self.settings["run"].items() if k != "run_id"}   # a mere name
+        extra = {} if self.figures == "study" else {"figures": self.figures}
         return fingerprint({"settings": {**self.settings, "run": run},
-                            "transport": self.transport, "metrics": METRICS_VERSION})
+                            "transport": self.transport, "metrics": METRICS_VERSION, **extra})
 
 
 def make_cell(params: dict[str, Any], scenario: str | None, overrides: list[str],
-              transport: str) -> Cell:
+              transport: str, figures: str = "study") -> Cell:
     """Resolve a cell's scenario now, in the client, so that bad settings fail before any run."""
-    return Cell(params, config.load(scenario, overrides).to_dict(), transport)
+    return Cell(params, config.load(scenario, overrides).to_dict(), transport, figures)
 
 
 def run_cell(cell: Cell) -> dict[str, Any]:
-    """Run one cell (on whichever worker) and return its row: key, params, figures, timing."""
+    """Run one cell (on whichever worker) and return its row: key, params, figures, timing.
+
+    A compare cell's row also holds "series": the trace columns of `metrics.SERIES` as arrays,
+    which the client stores beside the row (`Store.append`), never in it."""
     t0 = time.perf_counter()
     error = ""
+    series: dict[str, np.ndarray] | None = None
     try:
-        figures = (_memory if cell.transport == "memory" else _zenoh)(cell)
+        rep, trace = (_memory if cell.transport == "memory" else _zenoh)(cell)
+        if cell.figures == "compare":
+            figures = metrics.compare(rep, trace, cell.settings["compare"]["settle_s"])
+            series = {k: trace[k] for k in metrics.SERIES}
+        else:
+            figures = metrics.study(rep, trace)
     except Exception as exc:   # a run that fails is a result of its own, stored like the others
-        figures = {k: float("nan") for k in (*metrics.FIGURES, "converged")}
+        keys = metrics.compare_keys() if cell.figures == "compare" else (*metrics.FIGURES,
+                                                                         "converged")
+        figures = {k: float("nan") for k in keys}
         figures["converged"] = False
         error = " ".join(f"{type(exc).__name__}: {exc}".split())
-    return {"key": cell.key, **cell.params, **figures, "error": error,
-            "wall_s": time.perf_counter() - t0, "worker": _worker_name()}
+    row = {"key": cell.key, **cell.params, **figures, "error": error,
+           "wall_s": time.perf_counter() - t0, "worker": _worker_name()}
+    return row if series is None else {**row, "series": series}
 
 
 def _worker_name() -> str:
@@ -80,14 +108,17 @@ def _worker_name() -> str:
         return ""
 
 
-def _memory(cell: Cell) -> dict[str, Any]:
+Run = tuple[dict[str, Any], dict[str, np.ndarray]]   # a run's report and trace
+
+
+def _memory(cell: Cell) -> Run:
     from etc_cosim.shell.reference import run_memory
 
     out = run_memory(config.from_dict(cell.settings))
-    return metrics.study(out.report, out.trace)
+    return out.report, out.trace
 
 
-def _zenoh(cell: Cell) -> dict[str, Any]:
+def _zenoh(cell: Cell) -> Run:
     with tempfile.TemporaryDirectory() as tmp:
         scenario, js, tr = Path(tmp) / "s.toml", Path(tmp) / "r.json", Path(tmp) / "r.npz"
         scenario.write_text(config.dumps(config.from_dict(cell.settings)))
@@ -98,4 +129,4 @@ def _zenoh(cell: Cell) -> dict[str, Any]:
             raise RuntimeError(f"etc-cosim run exited {res.returncode}: {res.stderr.strip()}")
         with np.load(tr) as data:
             trace = {k: data[k] for k in data.files}
-        return metrics.study(json.loads(js.read_text()), trace)
+        return json.loads(js.read_text()), trace

@@ -42,6 +42,8 @@ examples:
   etc-cosim run --scenario scenarios/paper-no-etc.toml --json out/report.json
   etc-cosim run --set trigger.rho_p=[0.01,0.01] --set run.duration_s=10
   etc-cosim sweep --loss 0,0.1 --delay-ms 0,5 --out out/sweep
+  etc-cosim compare --scenario scenarios/compare.toml
+  etc-cosim bounds
 
 `etc-cosim COMMAND --help` lists the options of each command."""
 
@@ -178,6 +180,29 @@ def _parser() -> argparse.ArgumentParser:
                          "scenario's montecarlo.draw)")
     _batch_args(mc, Path("out/montecarlo"))
 
+    co = sub.add_parser("compare", help="variants of a scenario side by side: messages, "
+                                        "tracking, torque, inter-event times, a Pareto figure")
+    _scenario_args(co)
+    co.add_argument("--vary", action="append", default=[], metavar="KEY=V1,V2,...",
+                    help="an axis of variants, as for sweep: any setting, e.g. "
+                         "trigger.kind=paper,dynamic,relative,periodic, or "
+                         "scenario=FILE1,FILE2,... (repeatable: the variants are the product; "
+                         "adds to the scenario's compare.vary)")
+    co.add_argument("--settle-s", type=float, metavar="S",
+                    help="worst |e_p| is taken from this time on (default: compare.settle_s of "
+                         "the scenario, 10)")
+    _batch_args(co, Path("out/compare"))
+
+    bo = sub.add_parser("bounds", help="the paper's fixed-time settling bounds and inter-event "
+                                       "bound, evaluated, next to what a run measures")
+    _scenario_args(bo)
+    bo.add_argument("--k-nu", type=float, metavar="K",
+                    help="k_nu of Lemma 1, which the paper does not give (default: the observer "
+                         "bound is shown as 14/k_nu)")
+    bo.add_argument("--no-run", action="store_true",
+                    help="evaluate the bounds only, without running the scenario")
+    bo.add_argument("--json", type=Path, help="write the bounds and the measurements as JSON")
+
     pl = sub.add_parser("plot", help="the paper's figures as PNG files, from a --trace file")
     pl.add_argument("trace_file", type=Path, metavar="TRACE.npz")
     pl.add_argument("--out", type=Path, default=Path("out/figures"))
@@ -284,6 +309,10 @@ def _dispatch(args: argparse.Namespace) -> int:
         return _sweep(args)
     if args.command == "montecarlo":
         return _montecarlo(args)
+    if args.command == "compare":
+        return _compare(args)
+    if args.command == "bounds":
+        return _bounds(args)
     if args.command == "plot":
         return _plot(args)
     sc = _load(args)
@@ -368,6 +397,36 @@ def _sweep(args: argparse.Namespace) -> int:
     for r in failed[:5]:
         print(f"  failed: {r['error']}", file=sys.stderr)
     return 1 if failed else 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from etc_cosim.shell import compare, sweep
+
+    base = _base(args)
+    if args.settle_s is not None:
+        base.append(f"compare.settle_s={args.settle_s!r}")
+    given = config.load(args.scenario, base).compare.vary
+    axes = list({a.name: a for a in map(sweep.setting_axis, (*given, *args.vary))}.values())
+    rows, computed = _batch(args, lambda scheduler: compare.run(
+        _scenario_path(args), base, axes, args.transport, args.out, _workers(args), scheduler,
+        args.fresh, not args.quiet))
+    print(compare.format_tables(rows))
+    print(f"{len(rows)} variants ({computed} computed now, {len(rows) - computed} from "
+          f"{args.out / 'runs.csv'}): {args.out / 'compare.csv'}, {args.out / 'compare.json'}, "
+          f"{args.out / 'pareto.png'}, {args.out / 'tau.png'}")
+    return 1 if any(r["error"] for r in rows) else 0
+
+
+def _bounds(args: argparse.Namespace) -> int:
+    from etc_cosim.shell import bounds
+
+    sc = _load(args)
+    result = bounds.evaluate(sc, args.k_nu, run=not args.no_run)
+    print(bounds.format_table(result))
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(result, indent=1) + "\n")
+    return 0
 
 
 def _montecarlo(args: argparse.Namespace) -> int:

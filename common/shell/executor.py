@@ -85,7 +85,8 @@ def compute(cells: list[Cell], store: Store, scheduler: str | None, workers: int
             try:
                 for fut in as_completed(futures, loop=client.loop):
                     row = fut.result()
-                    store.append(row)
+                    series = row.pop("series", None)     # a compare run's arrays
+                    store.append(row, series)
                     done[row["key"]] = row
                     bar.advance(failed=bool(row["error"]))
             finally:

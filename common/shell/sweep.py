@@ -39,16 +39,24 @@ class Axis:
     values: tuple[Any, ...]
     sets: Callable[[Any], list[str]]            # the overrides of one value
     label: str = ""                             # for a figure's axis
+    scenario: bool = False                      # the values are scenario files
 
     def __post_init__(self) -> None:
         if not self.values:
             raise ConfigError(f"{self.name}: the axis has no values")
 
 
+SCENARIO = "scenario"
+
+
 def setting_axis(text: str) -> Axis:
-    """`KEY=V1,V2,...` (TOML values) or `KEY=START:STOP:COUNT` (evenly spaced, both ends)."""
+    """`KEY=V1,V2,...` (TOML values) or `KEY=START:STOP:COUNT` (evenly spaced, both ends), or
+    `scenario=FILE1,FILE2,...`: each value a whole scenario (the --set overrides on top)."""
     key, sep, spec = text.partition("=")
     key, spec = key.strip(), spec.strip()
+    if key == SCENARIO and spec:
+        files = tuple(f.strip() for f in spec.split(","))
+        return Axis(SCENARIO, files, lambda v: [], SCENARIO, scenario=True)
     if not sep or "." not in key or not spec:
         raise ConfigError(f"--vary {text!r}: expected KEY=V1,V2,... or KEY=START:STOP:COUNT")
     if spec.count(":") == 2 and "[" not in spec:
@@ -106,13 +114,19 @@ def seed_axis(seeds: int) -> Axis:
     return Axis(SEED, tuple(range(seeds)), lambda s: [f"impair.seed={s}"])
 
 
-def cells(scenario: str | None, base: list[str], axes: list[Axis], transport: str) -> list[Cell]:
+def cells(scenario: str | None, base: list[str], axes: list[Axis], transport: str,
+          figures: str = "study") -> list[Cell]:
     """Every point of the grid, resolved now: a bad value fails before any run starts."""
+    if scenario is not None and any(a.scenario for a in axes):
+        raise ConfigError(f"--scenario {scenario} and --vary scenario=... both choose the "
+                          "scenario: give one of them")
     out = []
     for point in itertools.product(*(a.values for a in axes)):
+        files = [v for a, v in zip(axes, point, strict=True) if a.scenario]
         sets = [s for a, v in zip(axes, point, strict=True) for s in a.sets(v)]
         params = {a.name: v for a, v in zip(axes, point, strict=True)}
-        out.append(make_cell(params, scenario, [*base, *sets], transport))
+        out.append(make_cell(params, files[-1] if files else scenario, [*base, *sets],
+                             transport, figures))
     return out
 
 
