@@ -77,9 +77,9 @@ def compare_keys() -> tuple[str, ...]:
     link = ("messages", "bytes", "baseline_messages", "baseline_bytes", "saved_messages_pct",
             "saved_bytes_pct", "messages_per_joint")
     return (*(f"{lk}_{k}" for lk in GATED_LINKS for k in link),
-            "gated_messages", "iae_e_p_total", "settle_s", "etm_p_events", "etm_nu_events", "iae_e_p",
-            "ise_e_p", "final_abs_e_p", "worst_abs_e_p_after_settle", "max_abs_tau", "tv_tau",
-            "min_iet_p_s", "median_iet_p_s", "min_iet_nu_s", "median_iet_nu_s",
+            "gated_messages", "iae_e_p_total", "settle_s", "etm_p_events", "etm_nu_events",
+            "iae_e_p", "ise_e_p", "final_abs_e_p", "worst_abs_e_p_after_settle", "max_abs_tau",
+            "tv_tau", "min_iet_p_s", "median_iet_p_s", "min_iet_nu_s", "median_iet_nu_s",
             "convergence_time_s", "converged")
 
 
@@ -136,4 +136,4 @@ def compare(rep: dict[str, Any], trace: dict[str, np.ndarray], settle_s: float) 
         "convergence_time_s": conv,
         "converged": conv == conv,
     })
-    return row
+    return {k: row[k] for k in compare_keys()}   # a failed run's row has the same columns

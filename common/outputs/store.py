@@ -102,8 +102,9 @@ class Store:
         if series is not None:
             self.series_dir.mkdir(exist_ok=True)
             tmp = self.series_dir / f".{row['key']}.npz.part"
+            arrays: dict[str, Any] = dict(series)
             with open(tmp, "wb") as fh:
-                np.savez_compressed(fh, **series)
+                np.savez_compressed(fh, **arrays)
                 fh.flush()
                 os.fsync(fh.fileno())
             os.replace(tmp, self.series_dir / f"{row['key']}.npz")

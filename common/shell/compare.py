@@ -141,10 +141,11 @@ def format_tables(rows: list[dict[str, Any]]) -> str:
         lines.append(f"{'':38}" + "".join(f"{'joint ' + str(j + 1):>13}" for j in range(n)))
         settle = f"{r['settle_s']:g} s"
 
-        def row(name: str, values: list[Any], fmt: str, scale: float = 1.0) -> None:
+        def row(name: str, values: list[Any], fmt: str, scale: float = 1.0,
+                out: list[str] = lines) -> None:
             cells = "".join(_cell(v * scale if scale != 1.0 and v is not None else v, fmt, 13)
                             for v in values)
-            lines.append(f"{name:38}{cells}")
+            out.append(f"{name:38}{cells}")
 
         row("sample messages sent", r["sample_messages_per_joint"], "d")
         row("command messages sent", r["command_messages_per_joint"], "d")
