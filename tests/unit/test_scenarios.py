@@ -21,6 +21,11 @@ CLAIMS: dict[str, dict[str, Any]] = {
     "paper-q0-pos-neg.toml": {"initial.q": (0.1, -0.1)},
     "study-initial-states.toml": {"sweep.vary": ("initial.q[0]=-0.5:0.5:21",
                                                  "initial.q[1]=-0.5:0.5:21")},
+    # every trigger kind's parameters, for the comparison; the paper's own run is unchanged
+    "compare.toml": {"trigger.period_samples": 94, "trigger.sigma": 0.5,
+                     "trigger.dynamic_lambda": 1.0, "trigger.dynamic_theta": 10.0,
+                     "trigger.delta_p": 0.01, "trigger.delta_nu": 0.1,
+                     "compare.vary": ("trigger.kind=paper,dynamic,relative,deadband,periodic",)},
 }
 
 
@@ -110,6 +115,8 @@ def test_run_ids_are_distinct_so_runs_cannot_cross_talk():
 def _toml(v: Any) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
+    if isinstance(v, str):
+        return f'"{v}"'
     if isinstance(v, tuple):
         return "[" + ", ".join(_toml(x) for x in v) + "]"
     return repr(v)

@@ -1,0 +1,133 @@
+"""`etc-cosim compare` and the trigger policies on real runs: the dynamic trigger against the
+paper's on the default scenario, periodic N = 1 against no ETC, Zenoh against memory, the
+paper's Figs. 13-14 in one command, `etc-cosim bounds` next to a run, and bad input."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from etc_cosim import config
+from etc_cosim.shell.reference import run_memory
+from tests.helpers import assert_bitwise_equal, cli
+
+SCENARIOS = "scenarios"
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return run_memory(config.load())
+
+
+def test_the_dynamic_trigger_sends_no_more_than_the_papers_and_tracks_to_1e_3_rad(paper):
+    dyn = run_memory(config.load(f"{SCENARIOS}/compare.toml", ["trigger.kind=dynamic"]))
+    for link in ("sample", "command"):
+        assert dyn.report["links"][link]["sent_messages"] <= \
+            paper.report["links"][link]["sent_messages"], link
+    assert max(dyn.report["tracking"]["abs_e_p_final"]) <= 1e-3
+    assert not np.array_equal(dyn.trace["etm_p"], paper.trace["etm_p"])   # another policy ran
+
+
+def test_periodic_1_is_the_no_etc_scenario_bit_for_bit():
+    periodic = run_memory(config.load(None, ["trigger.kind=periodic",
+                                             "trigger.period_samples=1"]))
+    no_etc = run_memory(config.load(f"{SCENARIOS}/paper-no-etc.toml"))
+    assert_bitwise_equal(periodic.trace, no_etc.trace)
+    assert periodic.report["links"] == no_etc.report["links"]
+
+
+VARIANTS = {
+    "dyn-dead.toml": ('[trigger]\nkind_p = "dynamic"\nkind_nu = "deadband"\n'
+                      "dynamic_lambda = 1.0\ndynamic_theta = 10.0\ndelta_nu = 0.1\n"),
+    "rel-per.toml": ('[trigger]\nkind_p = "relative"\nkind_nu = "periodic"\nsigma = 0.5\n'
+                     "period_samples = 7\n"),
+    "linear.toml": '[control]\nlaw = "linear"\n',
+    "no-observer.toml": "[observer]\nenabled = false\n",
+}
+
+
+def _compare(tmp_path, transport, files):
+    out = tmp_path / transport
+    res = cli("compare", "--vary", "scenario=" + ",".join(files), "--set", "run.duration_s=2",
+              "--settle-s", "1", "--transport", transport, "--out", str(out), "--quiet",
+              timeout=600)
+    rows = json.loads((out / "compare.json").read_text())
+    return res.stdout, rows, out
+
+
+def test_compare_over_four_variants_on_zenoh_gives_the_table_of_memory(tmp_path):
+    files = []
+    for name, text in VARIANTS.items():
+        (tmp_path / name).write_text(text)
+        files.append(str(tmp_path / name))
+    mem_out, mem, _ = _compare(tmp_path, "memory", files)
+    zen_out, zen, out = _compare(tmp_path, "zenoh", files)
+    timing = ("key", "wall_s", "worker")
+    assert [{k: v for k, v in r.items() if k not in timing} for r in zen] == \
+        [{k: v for k, v in r.items() if k not in timing} for r in mem]
+    table = mem_out.splitlines()[:-1]          # the last line names the output folder
+    assert zen_out.splitlines()[:-1] == table
+    assert len([line for line in table if line.startswith("variant ") and " of 4: " in line]) == 4
+    assert all(not r["error"] for r in zen)
+    # every policy and ablation did what it says on the wire (2 s: 2000 samples per joint)
+    by = {r["scenario"].rsplit("/", 1)[-1]: r for r in zen}
+    assert by["rel-per.toml"]["etm_nu_events"] == [286, 286]                 # ceil(2000 / 7)
+    assert by["no-observer.toml"]["iae_e_p_total"] > 10 * by["linear.toml"]["iae_e_p_total"]
+    assert (out / "tau.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_papers_figs_13_14_in_one_command_and_a_second_run_reuses_every_variant(tmp_path):
+    variants = ",".join(f"{SCENARIOS}/{n}.toml" for n in ("paper", "paper-rho-0.01",
+                                                         "paper-no-etc"))
+    args = ("compare", "--vary", f"scenario={variants}", "--set", "run.duration_s=2",
+            "--out", str(tmp_path), "--quiet")
+    first = cli(*args)
+    assert "3 variants (3 computed now" in first.stdout
+    (tmp_path / "tau.png").unlink()
+    second = cli(*args)
+    assert "3 variants (0 computed now, 3 from" in second.stdout
+    assert second.stdout.splitlines()[:-1] == first.stdout.splitlines()[:-1]
+    png = (tmp_path / "tau.png").read_bytes()                 # drawn again from the store
+    assert png[:4] == b"\x89PNG" and len(png) > 20_000
+    assert len(list((tmp_path / "series").glob("*.npz"))) == 3
+    rows = json.loads((tmp_path / "compare.json").read_text())
+    etc, rho, none = (r["max_abs_tau"][0] for r in rows)
+    assert none < rho < etc                                   # no ETC chatters least
+
+
+def test_bounds_next_to_a_run(tmp_path):
+    res = cli("bounds", "--set", "run.duration_s=2", "--json", str(tmp_path / "b.json"))
+    for text in ("(9), (21)", "(33), (11)", "(44), (11)", "(47)-(48)", "(55)", "14/k_nu"):
+        assert text in res.stdout, text
+    r = json.loads((tmp_path / "b.json").read_text())
+    for name in ("etm_p", "etm_nu"):
+        for j in r["measured"]["inter_event"][name]:
+            assert j["measured_min_s"] >= 0.001 > j["bound_s"] > 0
+
+
+@pytest.mark.parametrize(("args", "named"), [
+    (["run", "--transport", "memory", "--set", "trigger.kind=sometimes"],
+     "trigger.kind = 'sometimes'"),
+    (["run", "--transport", "memory", "--set", "trigger.kind=relative"],
+     "trigger.sigma = 0.0: not set, and trigger.kind = 'relative' needs it"),
+    (["run", "--set", "trigger.kind_p=deadband"], "trigger.delta_p"),
+    (["compare", "--vary", "trigger.nope=1,2"], "trigger.nope"),
+    (["compare", "--vary", "trigger.kind=paper,sometimes"], "'sometimes'"),
+    (["compare", "--vary", "trigger.period_samples=a,b"],
+     "trigger.period_samples = 'a': expected an integer"),
+    (["compare", "--vary", "control.law=linear", "--set", "control.k_p=fast"],
+     "control.k_p = 'fast': expected a number"),
+    (["compare"], "compare needs at least one axis"),
+    (["compare", "--vary", "scenario=missing.toml"], "missing.toml"),
+    (["compare", "--scenario", f"{SCENARIOS}/paper.toml", "--vary",
+      f"scenario={SCENARIOS}/paper.toml"], "both choose the scenario"),
+    (["bounds", "--set", "trigger.kind=dynamic"], "trigger.dynamic_lambda"),
+])
+def test_bad_input_is_refused_naming_it(tmp_path, args, named):
+    extra = {"compare": ["--out", str(tmp_path)], "run": ["--quiet"], "bounds": ["--no-run"]}
+    res = cli(*args, *extra[args[0]], check=False, timeout=120)
+    assert res.returncode == 2, res.stdout + res.stderr
+    assert named in res.stderr and "Traceback" not in res.stderr, res.stderr
+    assert not (tmp_path / "runs.csv").exists()               # nothing ran

@@ -1,0 +1,261 @@
+"""Each trigger policy on a hand-worked sequence (fire or not, sample by sample), the settings
+that choose them, and the ablations' laws and observer."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from etc_cosim import config
+from etc_cosim.config import ConfigError
+from etc_cosim.core import triggers
+from etc_cosim.core.laws import JointLaws, LawGains, phi, phi_and_part
+from etc_cosim.core.trajectory import SumOfSines
+from etc_cosim.core.triggers import Deadband, Dynamic, Paper, Periodic, Relative
+from etc_cosim.observer.fxo import NoObserver
+from etc_cosim.plant.sensor import Sensor
+from etc_cosim.shell import wiring
+
+
+def fires(trigger, steps):
+    """Feed (e, y, z, part, force) steps; the fire flags."""
+    return [trigger.fire(*step) for step in steps]
+
+
+# --- paper (28)-(29) ---------------------------------------------------------------------------
+
+def test_paper_fires_when_abs_z_reaches_rho_part_plus_k0():
+    # rho = 0.5, k0 = 0.25: the threshold is 0.5 part + 0.25
+    t = Paper(0.5, 0.25)
+    steps = [(0.0, 0.0, 0.0, 2.0, True),     # forced (t = 0)
+             (0.0, 0.0, 1.0, 2.0, False),    # |z| = 1.0 < 1.25
+             (0.0, 0.0, -1.25, 2.0, False),  # |z| = 1.25: equality fires (Y >= 0)
+             (0.0, 0.0, 1.24, 2.0, False),
+             (0.0, 0.0, 0.3, 0.0, False),    # part 0: threshold k0 = 0.25 < 0.3
+             (0.0, 0.0, 0.2, 0.0, False)]
+    assert fires(t, steps) == [True, False, True, False, True, False]
+
+
+# --- periodic ----------------------------------------------------------------------------------
+
+def test_periodic_fires_every_n_samples_and_restarts_its_count_at_a_forced_event():
+    t = Periodic(3)
+    force = [True, False, False, False, False, True, False, False, False]
+    assert fires(t, [(0.0, 0.0, 0.0, 0.0, f) for f in force]) == \
+        [True, False, False, True, False, True, False, False, True]
+
+
+def test_periodic_1_fires_every_sample():
+    t = Periodic(1)
+    assert fires(t, [(9.0, 9.0, 0.0, 0.0, False)] * 5) == [True] * 5
+
+
+# --- relative (Tabuada) ------------------------------------------------------------------------
+
+def test_relative_fires_when_the_error_moved_sigma_of_itself_since_its_last_event():
+    t = Relative(0.5)
+    es = [1.0, 0.8, 0.67, 0.66, 0.5, 0.34, 0.2, -0.1, 0.0]
+    # e_k = 1.0; |0.8 - 1| = 0.2 < 0.4; |0.67 - 1| = 0.33 < 0.335; |0.66 - 1| = 0.34 >= 0.33
+    # fires (e_k = 0.66); |0.5 - 0.66| = 0.16 < 0.25; |0.34 - 0.66| = 0.32 >= 0.17 fires
+    # (e_k = 0.34); |0.2 - 0.34| = 0.14 >= 0.1 fires (e_k = 0.2); a sign change always fires,
+    # and so does e = 0 (no floor)
+    assert fires(t, [(e, 0.0, 0.0, 0.0, i == 0) for i, e in enumerate(es)]) == \
+        [True, False, False, True, False, True, True, True, True]
+
+
+def test_relative_ignores_z_and_part():
+    a, b = Relative(0.3), Relative(0.3)
+    es = [0.5, 0.45, 0.3, 0.31, -0.2]
+    assert fires(a, [(e, 0.0, 0.0, 0.0, i == 0) for i, e in enumerate(es)]) == \
+        fires(b, [(e, 7.0, 1e6, 1e6, i == 0) for i, e in enumerate(es)])
+
+
+# --- deadband (send on delta) ------------------------------------------------------------------
+
+def test_deadband_fires_when_the_measured_value_moved_delta_since_its_last_event():
+    t = Deadband(0.1)
+    ys = [0.0, 0.05, 0.0999, 0.1, 0.15, 0.2, 0.25, 0.05]
+    assert fires(t, [(9.0, y, 9.0, 9.0, i == 0) for i, y in enumerate(ys)]) == \
+        [True, False, False, True, False, True, False, True]
+
+
+# --- dynamic (Girard) --------------------------------------------------------------------------
+
+# lambda = 0.5 and h = 2 ln 2: exp(-lambda h) = 1/2 and (1 - exp(-lambda h)) / lambda = 1, so
+# eta(k + 1) = eta(k) / 2 + (Theta - |z|), with |z| = 0 after an event. rho = 0.5, k0 = 0:
+# Theta = 0.5 part = 1 for part = 2.
+H = 2 * math.log(2)
+
+
+def test_dynamic_discretisation_is_the_exact_hold_of_eta_over_a_period():
+    t = Dynamic(0.5, 0.0, 0.5, 1.0, H)
+    assert t.decay == pytest.approx(0.5, rel=1e-15)
+    assert t.gain == pytest.approx(1.0, rel=1e-15)
+
+
+def test_dynamic_fires_on_eta_plus_theta_margin_below_zero_hand_worked():
+    t = Dynamic(0.5, 0.0, 0.5, 1.0, H)
+    steps, want_fire, want_eta = [], [], []
+    # k  |z|   margin = 1 - |z|  eta + margin  fires   eta after (margin 1 if fired)
+    # 0  -     forced                          yes     0/2 + 1 = 1
+    # 1  1.5   -0.5              0.5           no      1/2 - 0.5 = 0
+    # 2  1.2   -0.2              -0.2          yes     0/2 + 1 = 1
+    # 3  0.5   0.5               1.5           no      1/2 + 0.5 = 1
+    # 4  3.0   -2.0              -1.0          yes     1/2 + 1 = 1.5
+    for z, force, f, eta in ((0.0, True, True, 1.0), (1.5, False, False, 0.0),
+                             (1.2, False, True, 1.0), (0.5, False, False, 1.0),
+                             (3.0, False, True, 1.5)):
+        steps.append((0.0, 0.0, z, 2.0, force))
+        want_fire.append(f)
+        want_eta.append(eta)
+    got_fire, got_eta = [], []
+    for step in steps:
+        got_fire.append(t.fire(*step))
+        got_eta.append(t.eta)
+    assert got_fire == want_fire
+    assert got_eta == pytest.approx(want_eta, abs=1e-12)
+    # the static trigger with the same threshold fires at k = 1 too: the dynamic one waits
+    assert fires(Paper(0.5, 0.0), steps) == [True, True, True, False, True]
+
+
+def test_dynamic_keeps_eta_at_or_above_zero():
+    t = Dynamic(0.5, 0.0, 0.5, 0.1, H)      # theta small: eta + 0.1 margin stays >= 0 at k = 1
+    t.fire(0.0, 0.0, 0.0, 2.0, True)        # eta = 1
+    assert t.fire(0.0, 0.0, 3.0, 2.0, False) is False   # 1 + 0.1 (1 - 3) = 0.8 >= 0
+    assert t.eta == 0.0                     # 1/2 + (1 - 3) = -1.5, clamped
+
+
+def test_dynamic_with_a_large_theta_is_the_static_trigger():
+    dyn, static = Dynamic(0.5, 0.0, 0.5, 1e12, H), Paper(0.5, 0.0)
+    steps = [(0.0, 0.0, z, 2.0, i == 0) for i, z in enumerate([0, 1.5, 0.2, 1.01, 0.99, 2.0])]
+    assert fires(dyn, steps) == fires(static, steps)
+
+
+# --- registry and bad parameters ---------------------------------------------------------------
+
+def test_the_kinds_the_settings_accept_are_the_core_policies():
+    assert tuple(triggers.KINDS) == config.TRIGGER_KINDS
+
+
+@pytest.mark.parametrize(("make", "named"), [
+    (lambda: Periodic(0), "period_samples"), (lambda: Relative(0.0), "sigma"),
+    (lambda: Relative(1.0), "sigma"), (lambda: Deadband(0.0), "delta"),
+    (lambda: Dynamic(0.1, 0.0, 0.0, 1.0, 1e-3), "lambda"),
+    (lambda: Dynamic(0.1, 0.0, 1.0, -1.0, 1e-3), "theta"),
+])
+def test_a_policy_refuses_a_parameter_out_of_range(make, named):
+    with pytest.raises(ValueError, match=named):
+        make()
+
+
+@pytest.mark.parametrize(("overrides", "named"), [
+    (["trigger.kind=sometimes"], "trigger.kind = 'sometimes'"),
+    (["trigger.kind_nu=often"], "trigger.kind_nu = 'often'"),
+    (["trigger.kind=relative"], "trigger.sigma = 0.0: not set, and trigger.kind = 'relative'"),
+    (["trigger.kind=dynamic", "trigger.dynamic_theta=1"], "trigger.dynamic_lambda"),
+    (["trigger.kind=dynamic", "trigger.dynamic_lambda=1"], "trigger.dynamic_theta"),
+    (["trigger.kind_nu=deadband", "trigger.delta_p=0.1"],
+     "trigger.delta_nu = 0.0: not set, and trigger.kind_nu = 'deadband'"),
+    (["trigger.kind_p=deadband", "trigger.delta_nu=0.1"], "trigger.delta_p"),
+    (["trigger.kind=relative", "trigger.sigma=1.5"], "trigger.sigma = 1.5"),
+    (["trigger.kind=relative", "trigger.sigma=[0.2, 0.0]"], "trigger.sigma"),
+    (["trigger.kind=relative", "trigger.sigma=[0.2]"], "needs one entry per joint"),
+    (["trigger.period_samples=0"], "trigger.period_samples = 0"),
+    (["trigger.period_samples=2.5"], "trigger.period_samples = 2.5: expected an integer"),
+    (["trigger.delta_p=-1"], "trigger.delta_p = -1.0"),
+    (["control.law=quadratic"], "control.law = 'quadratic'"),
+    (["control.k_p=0"], "control.k_p = 0.0"),
+    (["observer.enabled=1"], "observer.enabled = 1: expected true or false"),
+])
+def test_bad_trigger_and_ablation_settings_are_refused_naming_them(overrides, named):
+    with pytest.raises(ConfigError) as exc:
+        config.load(None, overrides)
+    assert named in str(exc.value)
+
+
+def test_a_parameter_of_a_kind_not_in_use_need_not_be_set():
+    sc = config.load(None, ["trigger.kind_p=periodic", "trigger.period_samples=5"])
+    assert (sc.trigger.kind_of("p"), sc.trigger.kind_of("nu")) == ("periodic", "paper")
+
+
+# --- wiring: the kinds, per loop and per joint ------------------------------------------------
+
+def test_wiring_gives_each_loop_and_joint_its_policy_and_parameters():
+    sc = config.load(None, ["trigger.kind=dynamic", "trigger.kind_nu=deadband",
+                            "trigger.dynamic_lambda=[1.0, 2.0]", "trigger.dynamic_theta=3.0",
+                            "trigger.delta_nu=[0.1, 0.2]", "run.period_s=0.002"])
+    laws = wiring.joint_laws(sc)
+    pairs = wiring.triggers(sc, laws)
+    assert [type(p).__name__ + type(v).__name__ for p, v in pairs] == ["DynamicDeadband"] * 2
+    (p0, v0), (p1, v1) = pairs
+    assert p0.decay == pytest.approx(math.exp(-0.002)) and p1.decay == \
+        pytest.approx(math.exp(-0.004))
+    assert p0.theta == p1.theta == 3.0
+    assert (p0.rho, p1.rho) == (0.1, 0.4) and p0.k_0 == laws[0].p.k_0 == 1e-7
+    assert (v0.delta, v1.delta) == (0.1, 0.2)
+
+
+def test_the_default_sensor_runs_the_papers_triggers_with_each_joints_rho_and_k0():
+    sc = config.load()
+    laws = wiring.joint_laws(sc)
+    for (p, v), law in zip(wiring.triggers(sc, laws), laws, strict=True):
+        assert type(p) is Paper and type(v) is Paper
+        assert (p.rho, p.k_0, v.rho, v.k_0) == (law.rho_p, law.p.k_0, law.rho_nu, law.nu.k_0)
+
+
+def test_the_sensor_feeds_each_trigger_e_y_z_and_part_of_its_own_loop():
+    seen: dict[str, list] = {"p": [], "nu": []}
+
+    class Spy:
+        def __init__(self, loop):
+            self.loop = loop
+
+        def fire(self, e, y, z, part, force):
+            seen[self.loop].append((e, y, z, part, force))
+            return force
+
+    traj = SumOfSines((0.0,), ((0.5,),), ((1.0,),), ((0.0,),))
+    g = LawGains.from_paper((1.0, 2.5, 0.025, 1e-7), 9, 13)
+    gv = LawGains.from_paper((0.0025, 0.025, 0.025, 1e-9), 9, 13)
+    sensor = Sensor(traj, (JointLaws(g, gv, 0.1, 0.1),), True, ((Spy("p"), Spy("nu")),))
+    sensor.check(0.0, (0.1,), (0.0,))              # forced: both fire, held values set
+    sensor.check(0.001, (0.2,), (0.3,))
+    xd, vd, _ = traj.at(0.001)
+    ep = 0.2 - xd[0]
+    phi0 = phi(0.1, g)
+    assert seen["p"][1] == (ep, 0.2, phi(ep, g) - phi0, phi_and_part(ep, g)[1], False)
+    env0 = 0.0 - (0.5 + phi0)
+    env = 0.3 - (vd[0] + phi0)                      # alpha_nu from the held phi_p
+    assert seen["nu"][1] == (env, 0.3, phi(env, gv) - phi(env0, gv), phi_and_part(env, gv)[1],
+                             False)
+
+
+# --- the ablations -----------------------------------------------------------------------------
+
+def test_the_linear_law_is_minus_k_e_to_the_bit_and_its_paper_trigger_is_tabuadas():
+    g = LawGains.linear(5.59)
+    for e in (0.3, -0.3, 1e-9, -7.0, 0.0):
+        assert phi(e, g) == -5.59 * e or (e == 0.0 and phi(e, g) == 0.0)
+        p, part = phi_and_part(e, g)
+        assert p == phi(e, g) and part == 5.59 * abs(e)
+
+
+def test_control_law_linear_gives_every_joint_k_p_and_k_nu_and_keeps_rho():
+    sc = config.load(None, ["control.law=linear", "control.k_p=[2.0, 3.0]", "control.k_nu=0.5"])
+    laws = wiring.joint_laws(sc)
+    assert [(law.p.k_lin, law.nu.k_lin) for law in laws] == [(2.0, 0.5), (3.0, 0.5)]
+    assert all(law.p.k_a == law.p.k_b == law.p.k_0 == 0.0 for law in laws)
+    assert [law.rho_p for law in laws] == [0.1, 0.4]
+
+
+def test_the_default_linear_gains_are_the_secants_of_the_papers_laws_at_0_1_rad():
+    sc, laws = config.load(), wiring.joint_laws(config.load())
+    assert sc.control.k_p == pytest.approx(-phi(0.1, laws[0].p) / 0.1, rel=1e-3)
+    assert sc.control.k_nu == pytest.approx(-phi(0.1, laws[0].nu) / 0.1, rel=1e-3)
+
+
+def test_the_observer_switched_off_estimates_zero():
+    node = wiring.observer(config.load(None, ["observer.enabled=false"]))
+    assert isinstance(node.fxo, NoObserver)
+    assert node.fxo.update((0.1, 0.2), (1.0, 2.0), (3.0, 4.0), (5.0, 6.0)) == (0.0, 0.0)
