@@ -141,9 +141,15 @@ def pareto(points: list[tuple[str, float, float]], path: Path,
     if front:
         ax.step([x for x, _ in front], [y for _, y in front], "k--", lw=0.8, where="post",
                 label="Pareto front")
+    placed: list[tuple[float, float]] = []
     for i, (lb, x, y) in enumerate(shown):
         ax.plot(x, y, "o", ms=7, color=f"C{i % 10}")
-        ax.annotate(lb, (x, y), textcoords="offset points", xytext=(6, 4), fontsize=8)
+        # points may (nearly) coincide, e.g. at the same budget: stack their labels
+        near = sum(abs(np.log10(x / x2)) < 0.03 and abs(np.log10(y / y2)) < 0.03
+                   for x2, y2 in placed)
+        placed.append((x, y))
+        ax.annotate(lb, (x, y), textcoords="offset points", xytext=(6, 4 - 11 * near),
+                    fontsize=8)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.margins(0.12)                          # room for the labels at the edges

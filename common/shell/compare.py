@@ -70,10 +70,11 @@ def _joints(rows: list[dict[str, Any]]) -> int:
 
 
 def flat(row: dict[str, Any], n: int) -> dict[str, Any]:
-    """A row with each per-joint list spread over columns NAME_j1 .. NAME_jn."""
-    out: dict[str, Any] = {}
+    """A row with each per-joint list spread over columns NAME_j1 .. NAME_jn (its variant's
+    name first)."""
+    out: dict[str, Any] = {"variant": row["variant"]} if "variant" in row else {}
     for k, v in row.items():
-        if k in ("key", "legend"):
+        if k in ("key", "legend", "variant"):
             continue
         per_joint = isinstance(v, list) or (k in _PER_JOINT and not isinstance(v, list))
         if per_joint:
