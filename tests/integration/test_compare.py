@@ -99,7 +99,8 @@ def test_the_papers_figs_13_14_in_one_command_and_a_second_run_reuses_every_vari
 
 def test_bounds_next_to_a_run(tmp_path):
     res = cli("bounds", "--set", "run.duration_s=2", "--json", str(tmp_path / "b.json"))
-    for text in ("(9), (21)", "(33), (11)", "(44), (11)", "(47)-(48)", "(55)", "14/k_nu"):
+    for text in ("(9), (21)", "(33), (11)", "(44), (11)", "(47)-(48)", "14/k_nu",
+                 "ETM-p lower bound k0/(psi1 psi2) (55)", "ETM-nu psi1 (51)", "ETM-p psi2 (52)"):
         assert text in res.stdout, text
     r = json.loads((tmp_path / "b.json").read_text())
     for name in ("etm_p", "etm_nu"):

@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from etc_cosim import config
-from etc_cosim.core.laws import JointLaws, phi, phi_and_trigger
+from etc_cosim.core.laws import JointLaws, phi, phi_and_trigger, trigger
 from etc_cosim.core.triggers import Dynamic, Paper, Periodic
 from etc_cosim.plant.sensor import Sensor
 from etc_cosim.shell import wiring
@@ -100,6 +100,36 @@ def test_at_every_sample_the_dynamic_trigger_fires_only_where_the_static_one_wou
             held = p
 
 
+@st.composite
+def at_the_threshold(draw):
+    """(g, e, rho, z, part) with |z| within a few ulps of the threshold rho part + k_0, where the
+    order of the floating-point operations decides."""
+    g = draw(st.sampled_from([GP, GV]))
+    e = draw(st.floats(-1.0, 1.0, allow_subnormal=False))
+    rho = draw(st.floats(0.01, 0.9))
+    s = abs(e)
+    part = g.k_a * s ** g.a + g.k_b * s ** g.b + g.k_lin * s
+    z = rho * part + g.k_0
+    for _ in range(draw(st.integers(-3, 3)) % 7):
+        z = math.nextafter(z, math.inf if draw(st.booleans()) else 0.0)
+    return g, e, rho, z * draw(st.sampled_from([1.0, -1.0])), part
+
+
+@settings(max_examples=400, deadline=None)
+@given(at_the_threshold())
+def test_at_the_threshold_the_paper_policy_is_28_to_the_last_bit(case):
+    g, e, rho, z, part = case
+    assert Paper(rho, g.k_0).fire(e, 0.0, z, part, False) == (trigger(z, e, rho, g) >= 0.0)
+
+
+@settings(max_examples=400, deadline=None)
+@given(at_the_threshold(), st.floats(0.01, 100.0), st.floats(1e-3, 100.0))
+def test_at_the_threshold_the_dynamic_trigger_fires_only_where_28_does(case, lam, theta):
+    g, e, rho, z, part = case
+    fired = Dynamic(rho, g.k_0, lam, theta, H).fire(e, 0.0, z, part, False)   # eta = 0
+    assert not fired or trigger(z, e, rho, g) >= 0.0
+
+
 @SENSOR_CASES
 @given(trajectory_and_motion(), st.integers(1, 60), st.integers(1, 700))
 def test_periodic_n_fires_exactly_ceil_samples_over_n_times_per_joint(case, n, samples):
@@ -143,10 +173,10 @@ class _FirstWritten:
 
 
 @SENSOR_CASES
-@given(trajectory_and_motion(), st.tuples(st.floats(0.01, 0.9), st.floats(0.01, 0.9)))
+@given(trajectory_and_motion(), st.tuples(*(st.floats(0.01, 0.9),) * 4))
 def test_the_default_sensor_decides_exactly_as_the_papers_triggers_first_written(case, rho):
     traj, motion = case
-    laws = tuple(JointLaws(GP, GV, r, r) for r in rho)
+    laws = (JointLaws(GP, GV, rho[0], rho[1]), JointLaws(GP, GV, rho[2], rho[3]))
     new, old = Sensor(traj, laws, True), _FirstWritten(traj, laws)
     for k in range(800):
         q, qd, _ = motion.at(k * H)

@@ -52,6 +52,13 @@ def test_compare_figures_by_hand():
     assert row["settle_s"] == 1.0
 
 
+def test_inter_event_times_are_the_minimum_and_the_median_of_the_gaps():
+    fired = np.array([[1, 1], [1, 0], [0, 0], [0, 0], [0, 0], [1, 0], [1, 0]], dtype=bool)
+    mins, medians = metrics.inter_event_times(fired, 0.5)
+    assert mins[0] == 0.5 and medians[0] == 0.5          # gaps 1, 4, 1 samples: median 1
+    assert math.isnan(mins[1]) and math.isnan(medians[1])
+
+
 def test_worst_after_settling_is_nan_when_the_run_ends_before():
     row = metrics.compare(_report(), _trace(), settle_s=5.0)
     assert all(math.isnan(v) for v in row["worst_abs_e_p_after_settle"])
@@ -121,11 +128,12 @@ def test_the_inter_event_bound_by_hand():
     # phi = -(|e|^1.5 + |e|^0.5 + 0.5 |e| + 0.25); psi1 = max 1.5|e|^0.5 + 0.5|e|^-0.5 + 0.5
     g = LawGains(1.0, 1.0, 0.5, 0.25, 1.5, 0.5)
     e = np.array([1.0, 0.25, 0.0, -4.0])
-    fired = np.array([True, False, True, True])
+    fired = np.array([True, True, True, False])
     psi1, psi2, bound = bounds.inter_event_bound(g, e, fired)
     # at 0.25: 0.75 + 1.0 + 0.5 = 2.25; at 1: 1.5 + 0.5 + 0.5 = 2.5; at 4: 3 + 0.25 + 0.5 = 3.75
     assert psi1 == pytest.approx(3.75)
-    # events at 1, 0, -4: 1 + 1 + 0.5 + 0.25 = 2.75; 0.25; 8 + 2 + 2 + 0.25 = 12.25
-    assert psi2 == pytest.approx(12.25)
-    assert bound == pytest.approx(0.25 / (3.75 * 12.25))
+    # events at 1, 0.25, 0: 1 + 1 + 0.5 + 0.25 = 2.75; 0.125 + 0.5 + 0.125 + 0.25; 0.25 (not
+    # -4, which is no event: 8 + 2 + 2 + 0.25)
+    assert psi2 == pytest.approx(2.75)
+    assert bound == pytest.approx(0.25 / (3.75 * 2.75))
     assert all(math.isnan(v) for v in bounds.inter_event_bound(g, e, ~fired & False))
