@@ -23,8 +23,8 @@ def test_help_describes_the_tool_and_every_command(capsys):
     out = capsys.readouterr().out
     assert "event-triggered" in out and "Zenoh" in out and "bit for bit" in out
     assert "no logic of its own" not in out          # the module docstring is for developers
-    for command in ("run", "router", "certs", "sweep", "plot", "plant", "observer", "controller",
-                    "monitor", "probe", "wire-report"):
+    for command in ("run", "router", "certs", "sweep", "compare", "bounds", "plot", "plant",
+                    "observer", "controller", "monitor", "probe", "wire-report"):
         assert command in out
 
 
