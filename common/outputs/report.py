@@ -45,7 +45,9 @@ def build(sc: Scenario, trace: dict[str, np.ndarray], ledgers: dict[str, dict[st
     return {
         **(extra or {}),
         "scenario": {"run_id": sc.run.run_id, "duration_s": sc.run.duration_s,
-                     "period_s": h, "etc": sc.trigger.etc, "transport": transport},
+                     "period_s": h, "etc": sc.trigger.etc, "transport": transport,
+                     "triggers": [sc.trigger.kind_of("p"), sc.trigger.kind_of("nu")],
+                     "law": sc.control.law, "observer": sc.observer.enabled},
         "samples": [samples] * n,
         "triggers": triggers,
         "links": _links(ledgers, n, (extra or {}).get("plant", {}).get("samples_measured",
@@ -155,9 +157,15 @@ def format_table(r: dict[str, Any]) -> str:
     """The report as a terminal table."""
     n = len(r["samples"])
     sc = r["scenario"]
+    variant = [f"ETM-p {sc['triggers'][0]}, ETM-nu {sc['triggers'][1]}"
+               if sc.get("triggers", ["paper"] * 2) != ["paper"] * 2 else "",
+               f"{sc['law']} laws" if sc.get("law", "fixed_time") != "fixed_time" else "",
+               "observer off" if not sc.get("observer", True) else ""]
     lines = [f"run {sc['run_id']}: {r['samples'][0]} samples of {sc['period_s'] * 1e3:g} ms, "
              f"ETC {'on' if sc['etc'] else 'off'}, transport {sc['transport']}, "
              f"wall time {r['wall_time_s']:.2f} s"]
+    if any(variant):     # the paper's scheme says nothing more
+        lines.append("not the paper's scheme: " + ", ".join(v for v in variant if v))
     arm = r.get("arm")
     if arm:
         origin = arm["robot"] or arm["urdf"] or ("closed form" if arm["model"] == "two_link"

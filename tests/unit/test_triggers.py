@@ -259,3 +259,17 @@ def test_the_observer_switched_off_estimates_zero():
     node = wiring.observer(config.load(None, ["observer.enabled=false"]))
     assert isinstance(node.fxo, NoObserver)
     assert node.fxo.update((0.1, 0.2), (1.0, 2.0), (3.0, 4.0), (5.0, 6.0)) == (0.0, 0.0)
+
+
+def test_the_report_names_a_scheme_other_than_the_papers():
+    from etc_cosim.outputs import report
+    from etc_cosim.shell.reference import run_memory
+
+    out = run_memory(config.load(None, ["run.duration_s=0.01", "trigger.kind_nu=periodic",
+                                        "observer.enabled=false"]))
+    assert out.report["scenario"]["triggers"] == ["paper", "periodic"]
+    assert "not the paper's scheme: ETM-p paper, ETM-nu periodic, observer off" in \
+        report.format_table(out.report)
+    assert (out.trace["w_hat"] == 0.0).all()
+    default = run_memory(config.load(None, ["run.duration_s=0.01"]))
+    assert "not the paper's scheme" not in report.format_table(default.report)
