@@ -121,9 +121,10 @@ def wait_for_subscriber(router: Router, key: str, timeout_s: float = 60) -> None
         pub.undeclare()
 
 
-def wait_for_samples(router: Router, run_id: str, count: int, timeout_s: float = 60) -> None:
+def wait_for_samples(router: Router, run_id: str, count: int, timeout_s: float = 60,
+                     secure: str | None = None) -> None:
     """Block until the plant of `run_id` has published `count` more measurements: the run is
-    under way and advancing."""
+    under way and advancing. `secure`: listen with the monitor's certificate from that folder."""
     from etc_cosim.wire.keys import Keys
     from etc_cosim.wire.transport import NetConfig, open_session
 
@@ -132,7 +133,8 @@ def wait_for_samples(router: Router, run_id: str, count: int, timeout_s: float =
     def on(_sample) -> None:
         heard[0] += 1
 
-    with open_session(NetConfig("client", (), (router.endpoint,))) as s:
+    net = NetConfig("client", (), (router.endpoint,), secure=secure, identity="monitor")
+    with open_session(net) as s:
         sub = s.declare_subscriber(Keys(run_id, 0).measurement, on)
         _wait(lambda: heard[0] >= count, timeout_s, f"{count} samples of {run_id}")
         sub.undeclare()

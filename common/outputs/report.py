@@ -128,6 +128,10 @@ def _links(ledgers: dict[str, dict[str, Any]], n: int, samples: int) -> dict[str
             "saved_messages_pct": _saved(base_m, m),
             "saved_bytes_pct": _saved(base_b, b),
             "beyond_baseline_messages": total([p["beyond_baseline_messages"] for p in per]),
+            "resent_messages": (sum(r[2] for r in rows("resent", link, sender))
+                                if known_s else None),
+            "deduplicated_messages": (sum(r[2] for r in rows("deduplicated", link, receiver))
+                                      if known_r else None),
             "lost_messages": total([p["lost_messages"] for p in per]),
             "duplicated_messages": total([p["duplicated_messages"] for p in per]),
             "rejected": rejected if known_r else None,
@@ -212,6 +216,13 @@ def format_table(r: dict[str, Any]) -> str:
     unknown = sorted({lk["unknown"] for lk in r["links"].values() if lk["unknown"]})
     if unknown:
         lines.append("-: not measured (" + "; ".join(unknown) + ")")
+    again = {name: (lk["resent_messages"], lk["deduplicated_messages"])
+             for name, lk in r["links"].items()
+             if lk["resent_messages"] or lk["deduplicated_messages"]}
+    if again:
+        lines.append("sent again (at least once, same sequence numbers), and repeats dropped by "
+                     "the receiver: " + ", ".join(f"{name} {s} / {d}" for name, (s, d)
+                                                  in again.items()))
     beyond = {name: lk["beyond_baseline_messages"] for name, lk in r["links"].items()
               if lk["beyond_baseline_messages"]}
     if beyond:

@@ -3,7 +3,7 @@ drift from the keys the nodes use."""
 
 from __future__ import annotations
 
-from etc_cosim.protocol import CONTROLLER, MONITOR, OBSERVER, PEERS, PLANT
+from etc_cosim.protocol import CONTROLLER, MONITOR, OBSERVER, PEERS, PLANT, ROUTER
 from etc_cosim.wire.keys import Keys
 
 
@@ -58,6 +58,12 @@ def access_control(run_id: str, n_joints: int) -> dict:
         allow(r, ["query"], "egress", [k.stats(r)])
         allow(PLANT, ["query"], "ingress", [k.stats(r)])
         allow(PLANT, ["declare_queryable", "reply"], "egress", [k.stats(r)])
+    # routers linked to each other pass every run's traffic on: each trusts the others
+    every = ["put", "delete", "declare_subscriber", "query", "declare_queryable", "reply",
+             "liveliness_token", "declare_liveliness_subscriber", "liveliness_query"]
+    for flow in ("ingress", "egress"):
+        allow(ROUTER, every, flow, [f"{k.root}/**"])
+    roles.append(ROUTER)
     subjects = [{"id": r, "cert_common_names": [r]} for r in roles]
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
             "policies": policies}

@@ -115,7 +115,12 @@ def _parser() -> argparse.ArgumentParser:
                    help="zenoh: a router and three processes (default); memory: the "
                         "single-process reference run")
     _clock_args(r)
-    r.add_argument("--connect", help="use the router at this endpoint instead of starting one")
+    r.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                   help="use the router(s) at these endpoints instead of starting any "
+                        "(repeatable: every role gets all, and moves on when one dies)")
+    r.add_argument("--routers", type=int, default=1, metavar="N",
+                   help="start N linked routers for the run (default 1); with 2 or more no "
+                        "router is a single point of failure")
     r.add_argument("--lowlatency", action="store_true",
                    help="zenoh's low-latency unicast transport (QoS off) on every process: "
                         "faster, but every session of the fabric must agree (see README)")
@@ -545,8 +550,10 @@ def _run(args: argparse.Namespace, sc: Scenario) -> int:
         monitor_args += _passthrough(args, ("counts_json",))
     timeout = args.run_timeout_s or opts.run_timeout_s(sc.run.duration_s)
     try:
-        return launch(role_args, plant_args, args.connect, timeout, args.lowlatency,
-                      monitor_args, args.secure, opts)
+        if args.routers < 1:
+            raise OptionError(f"--routers = {args.routers}: must be >= 1")
+        return launch(role_args, plant_args, list(args.connect), timeout, args.lowlatency,
+                      monitor_args, args.secure, opts, args.routers)
     except RuntimeError as exc:   # the local router did not come up
         print(f"etc-cosim run: {exc}", file=sys.stderr)
         return 1

@@ -18,7 +18,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from etc_cosim.protocol import MONITOR, PLANT, ROLES
+from etc_cosim.protocol import CONTROLLER, MONITOR, PLANT, ROLES
 from etc_cosim.shell.options import Options
 
 # How a child process is started: this interpreter, with `-P` so that the working directory is
@@ -42,9 +42,11 @@ def _spawn(role: str, args: list[str], **kw: Any) -> Child:
     return Child(role, subprocess.Popen([*ETC_COSIM, role, *args], start_new_session=True, **kw))
 
 
-def _start_router(endpoint: str, lowlatency: bool, secure: str | None, opts: Options) -> Child:
+def _start_router(endpoint: str, lowlatency: bool, secure: str | None, opts: Options,
+                  peers: list[str] | None = None) -> Child:
     args = ["--listen", endpoint, *(["--lowlatency"] if lowlatency else []),
-            *(["--secure", secure] if secure else [])]
+            *(["--secure", secure] if secure else []),
+            *(a for p in peers or [] for a in ("--connect", p))]
     router = _spawn("router", args, stdout=subprocess.PIPE, text=True)
     out = router.proc.stdout
     ready = select.select([out], [], [], opts.router_start_s)[0] if out is not None else []
@@ -69,10 +71,12 @@ def _stop_all(children: list[Child], grace_s: float) -> None:
             c.proc.wait()
 
 
-def launch(role_args: list[str], plant_args: list[str], connect: str | None,
+def launch(role_args: list[str], plant_args: list[str], connect: list[str],
            run_timeout_s: float, lowlatency: bool, monitor_args: list[str] | None = None,
-           secure: str | None = None, opts: Options | None = None) -> int:
-    """Start (a router and) the roles, wait for the plant, stop everything; the plant's code."""
+           secure: str | None = None, opts: Options | None = None, routers: int = 1) -> int:
+    """Start (`routers` linked routers and) the roles, wait for the plant, stop everything;
+    return the plant's code. Every role gets every router's endpoint; the controller tries
+    them in another order than the others, so that no one router carries the whole run."""
     interrupted = []
 
     def on_signal(signum: int, _frame: Any) -> None:
@@ -83,14 +87,23 @@ def launch(role_args: list[str], plant_args: list[str], connect: str | None,
     infra: list[Child] = []
     roles: list[Child] = []
     try:
-        if connect is None:
-            connect = f"{'tls' if secure else 'tcp'}/127.0.0.1:{free_port()}"
-            infra.append(_start_router(connect, lowlatency, secure, opts))
-        net = ["--connect", connect, *([] if secure else ["--listen", "tcp/127.0.0.1:0"])]
+        if not connect:
+            for _ in range(routers):    # each linked to those before it: one fabric
+                endpoint = f"{'tls' if secure else 'tcp'}/127.0.0.1:{free_port()}"
+                infra.append(_start_router(endpoint, lowlatency, secure, opts, list(connect)))
+                connect.append(endpoint)
+
+        def net(role: str) -> list[str]:
+            order = connect[1:] + connect[:1] if role == CONTROLLER else connect
+            if not secure:     # peers talk directly once they met: one router to meet at
+                return ["--connect", order[0], "--listen", "tcp/127.0.0.1:0"]
+            return [a for ep in order for a in ("--connect", ep)]   # clients: all, in order
+
         if monitor_args:   # on another CPU than the roles: it must never slow them down
-            infra.append(_spawn(MONITOR, [*_other_cpu(role_args), *net, *monitor_args]))
+            infra.append(_spawn(MONITOR, [*_other_cpu(role_args), *net(MONITOR), *monitor_args]))
         for role in (*(r for r in ROLES if r != PLANT), PLANT):   # the plant last: it waits
-            roles.append(_spawn(role, [*role_args, *net, *(plant_args if role == PLANT else [])]))
+            roles.append(_spawn(role, [*role_args, *net(role),
+                                       *(plant_args if role == PLANT else [])]))
         code = _watch(roles, run_timeout_s, interrupted, opts)
         if monitor_args:
             try:
