@@ -1,9 +1,11 @@
 # The paper's scenario in containers, secure by default (mutual TLS, the router's ACL). From the
 # repository's root, with compose v2 (`docker compose`) or compose 1.29 (`docker-compose`, the
 # same arguments); the README's container section has the whole sequence:
-#   etc-cosim certs docker/certs --san router
+#   etc-cosim certs docker/certs --san router --san router2
 #   etc-cosim router-config --certs-dir /certs --listen tls/0.0.0.0:7447 \
 #       --out docker/certs/router.json5
+#   etc-cosim router-config --certs-dir /certs --listen tls/0.0.0.0:7447 \
+#       --connect tls/router:7447 --out docker/certs/router2.json5
 #   mkdir -p docker/out && chown -R 10001 docker/certs docker/out   # the image's user
 #   docker compose -p etc-cosim -f docker/compose.yaml up --build --exit-code-from plant
 # The report lands in docker/out/report.json (and the trace in docker/out/trace.npz).
@@ -16,6 +18,8 @@
 #
 # The roles are pinned to CPU 0, as `etc-cosim run` pins them: a lockstep sample is a chain of
 # wake-ups, and on a small machine a wake-up across CPUs costs more than the work itself.
+# Two linked routers, so that none is a single point of failure: every role knows both, the
+# controller tries router2 first, the others router.
 x-role: &role
   image: etc-cosim:latest
   build:
@@ -25,6 +29,8 @@ x-role: &role
       PYTHON_IMAGE: ${ETC_COSIM_PYTHON_IMAGE:-python:3.11-slim}
   depends_on:
     router:
+      condition: service_started
+    router2:
       condition: service_started
   restart: "no"
 
@@ -37,6 +43,15 @@ services:
     ports:
       - "${ETC_COSIM_ROUTER_PORT:-7447}:7447"
 
+  router2:                             # linked to the first (router2.json5 connects to it)
+    image: eclipse/zenoh:1.10.2
+    command: ["-c", "/certs/router2.json5"]
+    volumes:
+      - ./certs:/certs:ro
+    depends_on:
+      router:
+        condition: service_started
+
   robot:                               # holds the robot's network namespace for plant and
     <<: *role                          # observer, so that the plant can depend on the observer
     entrypoint: ["python", "-c", "import signal as s; t = {s.SIGTERM, s.SIGINT}; s.pthread_sigmask(s.SIG_BLOCK, t); s.sigwait(t)"]
@@ -47,12 +62,15 @@ services:
     depends_on:                        # started last and stopped first (docs/containers.md)
       router:
         condition: service_started
+      router2:
+        condition: service_started
       observer:
         condition: service_started
       controller:
         condition: service_started
     command: ["plant", "--scenario", "/app/scenarios/paper.toml", "--run-id", "docker",
-              "--mode", "client", "--connect", "tls/router:7447", "--secure", "/certs",
+              "--mode", "client", "--connect", "tls/router:7447", "--connect", "tls/router2:7447",
+              "--secure", "/certs",
               "--json", "/out/report.json", "--trace", "/out/trace.npz"]
     environment:
       ETC_COSIM_MONITOR: ${ETC_COSIM_MONITOR:-0}   # 1: wait for the monitor, send it the truth
@@ -61,7 +79,7 @@ services:
       - ./certs:/certs:ro
     healthcheck:
       test: ["CMD", "etc-cosim", "probe", "--role", "plant", "--run-id", "docker",
-             "--connect", "tls/router:7447", "--secure", "/certs"]
+             "--connect", "tls/router:7447", "--connect", "tls/router2:7447", "--secure", "/certs"]
       interval: 30s                    # each probe is a Python start-up: not too often
       timeout: 10s
       start_period: 30s
@@ -72,10 +90,11 @@ services:
     volumes:
       - ./certs:/certs:ro
     command: ["observer", "--scenario", "/app/scenarios/paper.toml", "--run-id", "docker",
-              "--mode", "client", "--connect", "tls/router:7447", "--secure", "/certs"]
+              "--mode", "client", "--connect", "tls/router:7447", "--connect", "tls/router2:7447",
+              "--secure", "/certs"]
     healthcheck:
       test: ["CMD", "etc-cosim", "probe", "--role", "observer", "--run-id", "docker",
-             "--connect", "tls/router:7447", "--secure", "/certs"]
+             "--connect", "tls/router:7447", "--connect", "tls/router2:7447", "--secure", "/certs"]
       interval: 30s
       timeout: 10s
       start_period: 30s
@@ -85,10 +104,11 @@ services:
     volumes:
       - ./certs:/certs:ro
     command: ["controller", "--scenario", "/app/scenarios/paper.toml", "--run-id", "docker",
-              "--mode", "client", "--connect", "tls/router:7447", "--secure", "/certs"]
+              "--mode", "client", "--connect", "tls/router2:7447", "--connect", "tls/router:7447",
+              "--secure", "/certs"]
     healthcheck:
       test: ["CMD", "etc-cosim", "probe", "--role", "controller", "--run-id", "docker",
-             "--connect", "tls/router:7447", "--secure", "/certs"]
+             "--connect", "tls/router2:7447", "--connect", "tls/router:7447", "--secure", "/certs"]
       interval: 30s
       timeout: 10s
       start_period: 30s
@@ -97,7 +117,8 @@ services:
     <<: *role
     profiles: ["monitor"]
     command: ["monitor", "--scenario", "/app/scenarios/paper.toml", "--run-id", "docker",
-              "--mode", "client", "--connect", "tls/router:7447", "--secure", "/certs", "--no-pin",
+              "--mode", "client", "--connect", "tls/router:7447", "--connect", "tls/router2:7447",
+              "--secure", "/certs", "--no-pin",
               "--rerun-save", "/out/run.rrd"]
     volumes:
       - ./out:/out

@@ -146,6 +146,8 @@ def _parser() -> argparse.ArgumentParser:
     rc.add_argument("--certs-dir", required=True,
                     help="where the router will find the certificates (as it sees them)")
     rc.add_argument("--listen", action="append", required=True, metavar="ENDPOINT")
+    rc.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                    help="another router to link to (repeatable)")
     rc.add_argument("--out", type=Path, required=True)
 
     ce = sub.add_parser("certs", help="create a private CA and a certificate per role")
@@ -497,7 +499,8 @@ def _router_config(args: argparse.Namespace) -> int:
     from etc_cosim.security.acl import access_control
     from etc_cosim.wire.transport import NetConfig, config_file
 
-    net = NetConfig("router", tuple(args.listen), extra={"access_control": access_control("*", 0)},
+    net = NetConfig("router", tuple(args.listen), tuple(args.connect),
+                    extra={"access_control": access_control("*", 0)},
                     secure=args.certs_dir, identity=ROUTER)
     args.out.write_text(json.dumps(config_file(net), indent=1) + "\n")
     print(args.out)

@@ -119,12 +119,14 @@ def remove_image(tag: str) -> None:
 
 def make_certs(folder: Path) -> Path:
     """The compose file's secure set-up, as the README has it: `etc-cosim certs DIR --san
-    router`, the router's config for zenohd, and the image's user owning both."""
+    router --san router2`, both routers' configs for zenohd, and the image's user owning it all."""
     from etc_cosim.shell.launch import ETC_COSIM
 
-    for args in (["certs", str(folder), "--san", "router"],
+    for args in (["certs", str(folder), "--san", "router", "--san", "router2"],
                  ["router-config", "--certs-dir", "/certs", "--listen", "tls/0.0.0.0:7447",
-                  "--out", str(folder / "router.json5")]):
+                  "--out", str(folder / "router.json5")],
+                 ["router-config", "--certs-dir", "/certs", "--listen", "tls/0.0.0.0:7447",
+                  "--connect", "tls/router:7447", "--out", str(folder / "router2.json5")]):
         subprocess.run([*ETC_COSIM, *args], check=True, capture_output=True, timeout=60)
     _chown_tree(folder)
     return folder
@@ -174,7 +176,7 @@ class Project:
         for name, svc in services.items():
             s: dict[str, Any] = {"volumes": [_local(v, self.certs, self.out)
                                              for v in svc.get("volumes", [])]}
-            if name != "router" or self.local_router:
+            if name not in ("router", "router2") or self.local_router:
                 s["image"] = self.image
             if name in ROLES:
                 cmd = list(svc["command"])

@@ -47,7 +47,8 @@ def test_roles_agree_on_run_id_scenario_and_router_endpoint():
     for role in ROLE_NAMES:
         a = _args(role)
         assert a.run_id == "docker"
-        assert a.connect == [f"tls/router:{port}"]
+        routers = [f"tls/router:{port}", f"tls/router2:{port}"]   # two: none a single point
+        assert a.connect == (routers[::-1] if role == "controller" else routers)
         assert a.mode == "client"            # containers reach each other through the router
         assert a.scenario == Path("/app/scenarios/paper.toml")
         assert (ROOT / "scenarios" / a.scenario.name).exists()
@@ -86,7 +87,7 @@ def test_plant_and_observer_share_one_network_namespace_and_the_controller_has_i
     assert "network_mode" not in SERVICES["controller"]
     # the namespace's holder is no role, so the plant can depend on observer and controller:
     # compose starts it last and stops it first (`down` interrupts the run, the plant reports)
-    assert set(SERVICES["plant"]["depends_on"]) == {"router", "observer", "controller"}
+    assert set(SERVICES["plant"]["depends_on"]) == {"router", "router2", "observer", "controller"}
     robot = SERVICES["robot"]
     assert robot["entrypoint"][:2] == ["python", "-c"]          # waits for SIGTERM, exits 0
     compile(robot["entrypoint"][2], "robot", "exec")
@@ -152,9 +153,10 @@ def test_compose_1_29_can_read_the_file_no_top_level_name_and_a_settable_base_im
 
 
 def test_the_local_router_override_runs_our_router_as_router_config_describes_it():
-    (router,) = LOCAL_ROUTER["services"].values()
-    assert set(LOCAL_ROUTER["services"]) == {"router"}
-    assert router["image"] == SERVICES["plant"]["image"]
-    a = _parser().parse_args(router["command"])
-    assert a.command == "router" and a.secure == "/certs"
-    assert a.listen == ["tls/0.0.0.0:7447"]   # the endpoint of the README's router-config
+    assert set(LOCAL_ROUTER["services"]) == {"router", "router2"}
+    for name, router in LOCAL_ROUTER["services"].items():
+        assert router["image"] == SERVICES["plant"]["image"]
+        a = _parser().parse_args(router["command"])
+        assert a.command == "router" and a.secure == "/certs"
+        assert a.listen == ["tls/0.0.0.0:7447"]   # the endpoint of the README's router-config
+        assert a.connect == ([] if name == "router" else ["tls/router:7447"])
