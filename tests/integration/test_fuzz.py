@@ -27,6 +27,7 @@ from etc_cosim.protocol import (
     Measurement,
     NoCommand,
     Sample,
+    ident,
 )
 from etc_cosim.shell.reference import run_memory
 from etc_cosim.wire.keys import Keys
@@ -74,7 +75,11 @@ class Fuzzer:
                  now: tuple[int, int], captured: list[bytes]):
         self.rng, self.codec, self.link, self.j = rng, codec, link, joint
         self.k_now, self.seq_now = now
-        self.captured = captured   # this key's first messages of the run: old by now
+        # This key's first messages of the run, old by now. The last one or two may still be the
+        # message its receiver handled last: a repeat of that is deduplicated, not stale.
+        newest = self.k_now if joint is None else self.seq_now
+        self.captured = [p for p in captured
+                         if ident(codec.decode(link, p, joint)) <= newest - 2]
         kinds = ["garbage", "not_a_map", "truncated", "trailing", "oversize", "version", "kind",
                  "wrong_link", "run", "missing", "unknown", "int_type", "stale", "future"]
         if FLOATS[link] or VECTORS[link]:
@@ -212,7 +217,7 @@ def test_ten_thousand_hostile_payloads_are_each_refused_for_their_reason_and_cha
     expected: dict[str, Counter[str]] = {}
     try:
         deadline = time.monotonic() + 60
-        while min(newest["seq"]) < 0 or heard["measurement"] < 50:
+        while min(newest["seq"]) < 2 or heard["measurement"] < 50:   # seq 0 is old by then
             assert run.poll() is None and time.monotonic() < deadline, "the run never got going"
             time.sleep(0.01)
         with lock:
