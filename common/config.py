@@ -136,6 +136,7 @@ class DisturbanceConfig:
     g_ratio: float = 0.2               # dG = g_ratio G
     force: str = "products"            # ASSUMPTION: f read as products; or "differences", "none"
     force_omega: tuple[float, ...] = (0.5, 0.8)
+    force_phase: tuple[float, ...] = (0.0, 0.0)   # phases of the 0.5 and 0.8 rad/s waves [rad]
     force_gain: float = 1.0
     # The paper's f(t) has two components f1, f2 (in the plane of its arm). In 3-D they act at
     # arm.tool_frame along these directions (N per unit of f_i), and optionally as torques
@@ -147,8 +148,9 @@ class DisturbanceConfig:
     def __post_init__(self) -> None:
         _check(self.force in ("products", "differences", "none"), "disturbance.force",
                self.force, "expected 'products', 'differences' or 'none'")
-        _check(len(self.force_omega) == 2, "disturbance.force_omega", self.force_omega,
-               "needs 2 entries")
+        for name in ("force_omega", "force_phase"):
+            _check(len(getattr(self, name)) == 2, f"disturbance.{name}", getattr(self, name),
+                   "needs 2 entries")
         for name in ("force_axes", "torque_axes"):
             value = getattr(self, name)
             _check(len(value) == 2 and all(len(a) == 3 for a in value), f"disturbance.{name}",

@@ -2,7 +2,8 @@
 
 Section 4 takes dC = 0.2 C, dG = 0.2 G and an end-effector force
 f(t) = [sin(0.5 t) cos(0.8 t), cos(0.8 t) cos(0.5 t)]^T [N]. The print loses operators, so the
-products reading (default) and the differences reading are both offered.
+products reading (default) and the differences reading are both offered. Each wave may be shifted
+by a phase (zero in the paper), for studies over disturbances.
 
 In 3-D the two components f1(t), f2(t) act at the arm's tool frame along two configurable
 directions, and optionally as torques: the wrench W(t) = f1 (a1; b1) + f2 (a2; b2), and J^T f of
@@ -24,11 +25,11 @@ NO_TORQUE = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
 class Disturbance:
     def __init__(self, c_ratio: float, g_ratio: float, force: str, omega: tuple[float, ...],
                  gain: float, force_axes: Axes = PLANE, torque_axes: Axes = NO_TORQUE,
-                 local: bool = False):
+                 local: bool = False, phase: tuple[float, ...] = (0.0, 0.0)):
         if force not in ("products", "differences", "none"):
             raise ValueError(f"disturbance.force: unknown form {force!r}")
         self.c_ratio, self.g_ratio = c_ratio, g_ratio
-        self.force, self.omega, self.gain = force, omega, gain
+        self.force, self.omega, self.gain, self.phase = force, omega, gain, phase
         # one 6-vector per component of f(t): (force; torque)
         self._a1 = (*force_axes[0], *torque_axes[0])
         self._a2 = (*force_axes[1], *torque_axes[1])
@@ -39,8 +40,8 @@ class Disturbance:
         """The paper's two force components f1(t), f2(t) [N]."""
         if self.force == "none":
             return (0.0, 0.0)
-        wa, wb = self.omega
-        sa, ca, cb = math.sin(wa * t), math.cos(wa * t), math.cos(wb * t)
+        (wa, wb), (pa, pb) = self.omega, self.phase
+        sa, ca, cb = math.sin(wa * t + pa), math.cos(wa * t + pa), math.cos(wb * t + pb)
         if self.force == "products":
             return (self.gain * sa * cb, self.gain * cb * ca)
         return (self.gain * (sa - cb), self.gain * (cb - ca))

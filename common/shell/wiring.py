@@ -192,7 +192,7 @@ def disturbance(sc: Scenario) -> Disturbance | None:
     if not d.enabled:
         return None
     return Disturbance(d.c_ratio, d.g_ratio, d.force, d.force_omega, d.force_gain,
-                       d.force_axes, d.torque_axes, local=d.axes == "local")
+                       d.force_axes, d.torque_axes, local=d.axes == "local", phase=d.force_phase)
 
 
 def observer(sc: Scenario) -> ObserverNode:

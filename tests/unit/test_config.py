@@ -250,6 +250,7 @@ def test_m_must_stay_below_n_whichever_is_set():
     ("arm.m=[2.0]", "arm.m", "2.0"),
     ("trajectory.omega=[[1.0, 2.0], [1.0]]", "trajectory.omega", "2.0"),
     ("disturbance.force_omega=[0.5]", "disturbance.force_omega", "0.5"),
+    ("disturbance.force_phase=[0.5, 1.0, 2.0]", "disturbance.force_phase", "0.5, 1.0, 2.0"),
 ])
 def test_per_joint_length_mismatches_name_the_field_and_value(override, field, value):
     _assert_names(_error([override]), field, value)

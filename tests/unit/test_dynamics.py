@@ -53,6 +53,17 @@ def test_force_readings_products_differences_and_none(t):
     assert Disturbance(0.2, 0.2, "none", (0.5, 0.8), 1.0).f(t) == (0.0, 0.0)
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.floats(0.0, 100.0), st.floats(-5.0, 5.0))
+def test_a_phase_shifts_each_wave_of_the_force(t, s):
+    """force_phase = (0.5 s, 0.8 s) is the force of time t + s, for both readings."""
+    for form in ("products", "differences"):
+        phase = f"disturbance.force_phase=[{0.5 * s!r}, {0.8 * s!r}]"
+        d = wiring.disturbance(config.load(None, [f"disturbance.force={form}", phase]))
+        assert d.f(t) == pytest.approx(Disturbance(0.2, 0.2, form, (0.5, 0.8), 1.0).f(t + s),
+                                       abs=1e-12)
+
+
 def test_unknown_force_form_raises_value_error():
     with pytest.raises(ValueError, match=r"disturbance\.force"):
         Disturbance(0.2, 0.2, "sums", (0.5, 0.8), 1.0)
