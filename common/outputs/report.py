@@ -244,6 +244,12 @@ def format_table(r: dict[str, Any]) -> str:
                 lines.append(f"  joint {j + 1} sample->command round trip [us]: p50 "
                              f"{p['p50']:.0f}, p99 {p['p99']:.0f}, max {p['max']:.0f} "
                              f"({p['count']} samples)")
+        if (proc := r.get("realtime_process")) is not None:
+            prio = f" priority {proc['priority']}" if proc["priority"] else ""
+            lines.append(f"  plant process: {proc['policy']}{prio}, "
+                         f"memory {'locked' if proc['memory_locked'] else 'not locked'}, "
+                         f"collector off during the run ({proc['gc_collected_after_run']} "
+                         "objects collected after it)")
     faults = r.get("faults", {}).get("events")
     if faults:
         lines.append(f"faults (safe policy while the controller is away: "

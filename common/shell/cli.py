@@ -68,10 +68,19 @@ def _clock_args(p: argparse.ArgumentParser) -> None:
                    help="lockstep: virtual time, deterministic, as fast as possible; "
                         "realtime: samples paced at h on the wall clock")
     p.add_argument("--no-pin", action="store_true",
-                   help="do not pin the co-simulation processes to one CPU (pinning is faster "
-                        "on small machines: see README)")
-    p.add_argument("--pin-cpu", type=int, default=DEFAULTS.pin_cpu,
-                   help=f"the CPU to pin to (default {DEFAULTS.pin_cpu})")
+                   help="do not pin the co-simulation processes to one CPU (the default for "
+                        "the realtime clock)")
+    p.add_argument("--pin-cpu", type=int,
+                   help=f"pin every role to this CPU (default: CPU {DEFAULTS.pin_cpu} in "
+                        "lockstep, where it is faster; none in realtime, where spreading the "
+                        "roles gives the better tail: see README)")
+    p.add_argument("--rt-priority", type=int, default=DEFAULTS.rt_priority, metavar="N",
+                   help="realtime: run every role at SCHED_FIFO priority N, 0 for the ordinary "
+                        f"policy (default {DEFAULTS.rt_priority}; needs root or CAP_SYS_NICE, "
+                        "else a warning)")
+    p.add_argument("--spin-us", type=float, default=DEFAULTS.spin_us, metavar="US",
+                   help="realtime: the plant polls for this long before each deadline instead "
+                        f"of sleeping (default {DEFAULTS.spin_us:g})")
     p.add_argument("--timeout-s", type=float, default=DEFAULTS.timeout_s,
                    help="lockstep: the longest wait for an answer before the run fails "
                         f"(default {DEFAULTS.timeout_s:g})")
@@ -341,10 +350,19 @@ def _dispatch(args: argparse.Namespace) -> int:
 def _options(args: argparse.Namespace) -> Options:
     """The options record with what this command line sets."""
     return dataclasses.replace(DEFAULTS, clock=args.clock, timeout_s=args.timeout_s,
-                               apply_at=args.apply_at,
+                               apply_at=args.apply_at, rt_priority=args.rt_priority,
+                               spin_us=args.spin_us,
                                startup_timeout_s=getattr(args, "startup_timeout_s",
                                                          DEFAULTS.startup_timeout_s),
-                               pin_cpu=None if args.no_pin else args.pin_cpu)
+                               pin_cpu=_pin_cpu(args))
+
+
+def _pin_cpu(args: argparse.Namespace) -> int | None:
+    if args.no_pin:
+        return None
+    if args.pin_cpu is not None:
+        return int(args.pin_cpu)
+    return DEFAULTS.pin_cpu if args.clock == "lockstep" else None
 
 
 def _router(args: argparse.Namespace) -> int:
@@ -540,9 +558,9 @@ def _run(args: argparse.Namespace, sc: Scenario) -> int:
     from etc_cosim.shell.launch import launch
 
     role_args = _passthrough(args, ("scenario", "overrides", "clock", "timeout_s", "apply_at",
-                                    "lowlatency", "lease_ms", "secure"))
+                                    "rt_priority", "spin_us", "lowlatency", "lease_ms", "secure"))
     role_args += ["--run-id", sc.run.run_id]
-    role_args += ["--no-pin"] if args.no_pin else ["--pin-cpu", str(args.pin_cpu)]
+    role_args += ["--no-pin"] if opts.pin_cpu is None else ["--pin-cpu", str(opts.pin_cpu)]
     if args.verbose:
         role_args.insert(0, "-v")
     plant_args = _passthrough(args, ("json", "trace", "quiet"))

@@ -22,7 +22,11 @@ class Options:
     timeout_s: float = 10.0            # lockstep: longest silence before the run is declared hung
     startup_timeout_s: float = 60.0    # how long a role waits for the others to appear
     apply_at: float = 0.5              # realtime: the servo runs at t_k + apply_at h at the latest
-    pin_cpu: int | None = 0            # one CPU for every role: cheaper wake-ups (README)
+    pin_cpu: int | None = 0            # lockstep: one CPU for every role, cheaper wake-ups;
+                                       # realtime: none (the command line decides, README)
+    rt_priority: int = 10              # realtime: SCHED_FIFO priority of each role (0: none)
+    spin_us: float = 0.0               # realtime: the plant polls instead of sleeping this
+                                       # long before each deadline
     # -- the roles -----------------------------------------------------------------------
     resend_s: float = 0.2              # lockstep: silence after which the plant publishes again
                                        # what is unanswered (a message may die with a router)
@@ -49,6 +53,10 @@ class Options:
     def __post_init__(self) -> None:
         if self.clock not in CLOCKS:
             raise OptionError(f"--clock = {self.clock!r}: expected one of {CLOCKS}")
+        if not 0.0 <= self.spin_us < 1000.0:
+            raise OptionError(f"--spin-us = {self.spin_us!r}: must be in [0, 1000)")
+        if not 0 <= self.rt_priority <= 99:
+            raise OptionError(f"--rt-priority = {self.rt_priority!r}: must be in 0..99")
         if not 0.0 < self.apply_at < 1.0:
             raise OptionError(f"--apply-at = {self.apply_at!r}: must be in (0, 1)")
         for name in ("timeout_s", "startup_timeout_s"):

@@ -31,7 +31,7 @@ from etc_cosim.protocol import (
     TRUTH,
     Node,
 )
-from etc_cosim.shell import wiring
+from etc_cosim.shell import realtime, wiring
 from etc_cosim.shell.options import Options
 from etc_cosim.wire.endpoint import Endpoint
 from etc_cosim.wire.keys import Keys
@@ -102,6 +102,7 @@ def serve_responder(sc: Scenario, role: str, net: NetConfig, opts: Options) -> i
     n = sc.n_joints
     keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
     node = wiring.responder(sc, role, lockstep=opts.clock == "lockstep")
+    setup = realtime.enter(opts.rt_priority) if opts.clock == "realtime" else None
     ep = Endpoint(node, codec, keys, wiring.impairments(sc, node.subscriptions),
                   time.perf_counter if opts.clock == "realtime" else None)
     with open_session(net) as session:
@@ -142,6 +143,8 @@ def serve_responder(sc: Scenario, role: str, net: NetConfig, opts: Options) -> i
                 elif tag == ALIVE and key == PLANT:
                     plant_gone = None
         fabric.close()
+    if setup is not None:
+        realtime.leave(setup)
     return code
 
 
@@ -169,6 +172,7 @@ def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = F
     extra: dict[str, Any] = {}
     wall = 0.0
     bar = Progress(plant.samples, sc.run.period_s, enabled=progress)
+    setup = realtime.enter(opts.rt_priority) if opts.clock == "realtime" else None
     with open_session(net) as session:
         fabric = stop.fabric = Fabric(session, keys, PLANT)
         _attach(fabric, plant, keys)
@@ -184,6 +188,8 @@ def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = F
                     extra["realtime"] = loop.realtime(sc.run.period_s, opts.apply_at)
             finally:
                 bar.close()
+                if setup is not None:
+                    extra["realtime_process"] = realtime.leave(setup)   # the plant's
             wall = time.perf_counter() - t0
             if plant.stopped:
                 error, diverged = plant.stopped, True
@@ -314,6 +320,7 @@ class _Loop:
         rtt: list[list[float]] = [[] for _ in range(n)]
         misses = 0
         clock = time.perf_counter
+        spin = self.opts.spin_us * 1e-6
 
         def send(wires: list[tuple[str, bytes]]) -> None:
             now = clock()
@@ -329,8 +336,13 @@ class _Loop:
                 if remaining <= 0:
                     return
                 due = ep.next_due()
-                item = fabric.next(remaining if due is None else max(0.0, min(remaining,
-                                                                             due - clock())))
+                wait = remaining - spin if due is None else min(remaining - spin, due - clock())
+                if wait > 0:
+                    item = fabric.next(wait)
+                else:            # the last `spin` before the deadline: poll, never sleep
+                    item = fabric.next(0.0)
+                    if item is None:
+                        os.sched_yield()   # lets Zenoh's threads take the GIL
                 fabric.send(ep.release())
                 if item is None:
                     continue

@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from etc_cosim.protocol import ROLES as ROLE_NAMES
-from etc_cosim.shell.cli import _parser
+from etc_cosim.shell.cli import _options, _parser
 
 ROOT = Path(__file__).parents[2]
 COMPOSE = yaml.safe_load((ROOT / "docker" / "compose.yaml").read_text())
@@ -99,7 +99,7 @@ def test_plant_and_observer_share_one_network_namespace_and_the_controller_has_i
 def test_the_roles_are_pinned_like_a_local_run_and_healthchecks_are_not_too_frequent():
     for role in ("plant", "observer", "controller"):
         a = _args(role)
-        assert not a.no_pin and a.pin_cpu == 0, role
+        assert _options(a).pin_cpu == 0, role     # lockstep, as the compose file runs
         interval = SERVICES[role]["healthcheck"]["interval"]
         assert interval.endswith("s") and int(interval[:-1]) >= 30, role
 

@@ -24,3 +24,19 @@ def test_packed_rows_equal_the_rows_recorded(monkeypatch):
     assert np.array_equal(t.arrays()["q"], a["q"])           # asked twice, the same
     assert a["t"].tolist() == (np.arange(50) * 0.001).tolist()
     assert trace.bytes_per_sample(3) == a["q"].itemsize * 3 * 9 + 3 * 2
+
+
+def test_no_sample_packs_more_than_one_column(monkeypatch):
+    """Packing runs inside a realtime sample: a whole chunk at once stalled the clock 28 ms."""
+    packed: list[int] = []
+    fromiter = np.fromiter
+    monkeypatch.setattr(trace.np, "fromiter", lambda *a, **k: packed.append(1) or fromiter(*a, **k))
+    t = Trace(0.001)
+    row = ((0.1, 0.2),) * 9 + ((True, False),) * 2
+    most = 0
+    for _ in range(3 * trace.CHUNK):
+        packed.clear()
+        t.record(*row)
+        most = max(most, len(packed))
+    assert most == 1                      # it packs, and one column at a time
+    assert t.arrays()["q"].shape == (3 * trace.CHUNK, 2)
