@@ -146,6 +146,9 @@ def _parser() -> argparse.ArgumentParser:
                     help="another router to link to (repeatable)")
     ro.add_argument("--lowlatency", action="store_true",
                     help="zenoh's low-latency unicast transport (QoS off); all sessions must agree")
+    ro.add_argument("--rt-priority", type=int, default=0, metavar="N",
+                    help="run at SCHED_FIFO priority N (default 0: the ordinary policy); "
+                         "`etc-cosim run --clock realtime` gives its routers the roles' priority")
     ro.add_argument("--secure", metavar="DIR",
                     help="mutual TLS, and a default-deny access control list that allows exactly "
                          "the flows of every run")
@@ -367,10 +370,12 @@ def _pin_cpu(args: argparse.Namespace) -> int | None:
 
 def _router(args: argparse.Namespace) -> int:
     from etc_cosim.security.acl import access_control
+    from etc_cosim.shell.realtime import schedule
     from etc_cosim.shell.roles import serve_router
     from etc_cosim.wire.transport import NetConfig
 
     extra = {"access_control": access_control("*", 0)} if args.secure else {}
+    schedule(args.rt_priority)     # before the session: Zenoh's threads inherit it
     return serve_router(NetConfig("router", tuple(args.listen), tuple(args.connect),
                                   lowlatency=args.lowlatency, extra=extra, secure=args.secure,
                                   identity=ROUTER))

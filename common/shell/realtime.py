@@ -4,7 +4,8 @@ Each step is what real-time software does, and each was measured on a 2-core VM 
 
 - SCHED_FIFO at `priority` (root or CAP_SYS_NICE): a woken role runs before any ordinary
   process, and Zenoh's threads, started after this, inherit the policy. Without the permission
-  the role warns and keeps the ordinary policy.
+  the role warns and keeps the ordinary policy. The routers `etc-cosim run` starts for a
+  realtime run get the same policy (in client mode every message passes one).
 - timer slack of 1 ns: an ordinary process's timed waits end up to 50 us late by default.
 - memory locked (mlockall): no page fault in the loop.
 - the garbage collector frozen and off for the run: a full collection stalled a sample for 10 ms.
@@ -31,17 +32,25 @@ def _libc() -> Any:
     return ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True)
 
 
+def schedule(priority: int) -> bool:
+    """SCHED_FIFO at `priority` for this process and the threads it starts from now on."""
+    if priority <= 0:
+        return False
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        return True
+    except (PermissionError, OSError) as exc:
+        log.warning("cannot use SCHED_FIFO priority %d (%s): the process keeps the ordinary "
+                    "scheduling policy; run as root or grant CAP_SYS_NICE", priority, exc)
+        return False
+
+
 def enter(priority: int) -> dict[str, Any]:
     """Prepare this process for the wall clock; return what was applied (for the report)."""
     applied: dict[str, Any] = {"policy": "SCHED_OTHER", "priority": 0, "memory_locked": False,
                                "timer_slack_ns": None, "gc": "on"}
-    if priority > 0:
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-            applied.update(policy="SCHED_FIFO", priority=priority)
-        except (PermissionError, OSError) as exc:
-            log.warning("cannot use SCHED_FIFO priority %d (%s): the role keeps the ordinary "
-                        "scheduling policy; run as root or grant CAP_SYS_NICE", priority, exc)
+    if schedule(priority):
+        applied.update(policy="SCHED_FIFO", priority=priority)
     try:
         libc = _libc()
         if libc.prctl(_PR_SET_TIMERSLACK, 1, 0, 0, 0) == 0:

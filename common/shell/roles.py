@@ -57,6 +57,8 @@ from etc_cosim.wire.transport import (
 
 log = logging.getLogger(__name__)
 
+LATE_ITEMS = 64   # realtime: what a late plant still handles before its next sample
+
 
 class Stop:
     """SIGINT and SIGTERM become a flag the loop checks (Python as PID 1 ignores SIGTERM)."""
@@ -331,20 +333,25 @@ class _Loop:
             fabric.send(wires)
 
         def serve(until: float, early_exit: bool) -> None:
+            """Handle what arrives until `until` (or, early_exit, until the plant is ready).
+            Even when late, what has arrived by then is handled: a plant that catches up
+            must not run its samples blind (nor stay behind for a flood: LATE_ITEMS at most)."""
+            handled_late = 0
             while not (early_exit and plant.ready) and not self.stop.flag:
                 remaining = until - clock()
                 if remaining <= 0:
-                    return
+                    handled_late += 1
+                    if handled_late > LATE_ITEMS:
+                        return
                 due = ep.next_due()
                 wait = remaining - spin if due is None else min(remaining - spin, due - clock())
-                if wait > 0:
-                    item = fabric.next(wait)
-                else:            # the last `spin` before the deadline: poll, never sleep
-                    item = fabric.next(0.0)
-                    if item is None:
-                        os.sched_yield()   # lets Zenoh's threads take the GIL
+                item = fabric.next(wait) if wait > 0 else fabric.next(0.0)
                 fabric.send(ep.release())
                 if item is None:
+                    if remaining <= 0:
+                        return
+                    if wait <= 0:        # polling before the deadline (--spin-us)
+                        os.sched_yield()   # lets Zenoh's threads take the GIL
                     continue
                 if item[0] == DATA:
                     fabric.send(ep.deliver(item[1], item[2]))
