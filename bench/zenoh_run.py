@@ -23,6 +23,8 @@ VARIANTS = {
     "default": [],                                  # every role pinned to CPU 0
     "lowlatency": ["--lowlatency"],
     "unpinned": ["--no-pin"],
+    "fifo": ["--rt-priority", "10"],                # every process SCHED_FIFO (needs root)
+    "fifo-unpinned": ["--rt-priority", "10", "--no-pin"],
     "secure": ["--secure", "CERTS"],                # mutual TLS, client mode, the router's ACL
 }
 

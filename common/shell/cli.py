@@ -21,7 +21,7 @@ from etc_cosim.outputs import report
 from etc_cosim.outputs.store import StoreError
 from etc_cosim.protocol import MONITOR, PLANT, ROLES, ROUTER
 from etc_cosim.shell.batch import ExecutorError
-from etc_cosim.shell.options import DEFAULTS, OptionError, Options
+from etc_cosim.shell.options import DEFAULTS, REALTIME_PRIORITY, OptionError, Options
 
 DESCRIPTION = """\
 Run the event-triggered, fixed-time trajectory-tracking controller of Pan, Zhang, Wang and Li
@@ -74,10 +74,10 @@ def _clock_args(p: argparse.ArgumentParser) -> None:
                    help=f"pin every role to this CPU (default: CPU {DEFAULTS.pin_cpu} in "
                         "lockstep, where it is faster; none in realtime, where spreading the "
                         "roles gives the better tail: see README)")
-    p.add_argument("--rt-priority", type=int, default=DEFAULTS.rt_priority, metavar="N",
-                   help="realtime: run every role at SCHED_FIFO priority N, 0 for the ordinary "
-                        f"policy (default {DEFAULTS.rt_priority}; needs root or CAP_SYS_NICE, "
-                        "else a warning)")
+    p.add_argument("--rt-priority", type=int, metavar="N",
+                   help="run every role (and the routers `run` starts) at SCHED_FIFO priority "
+                        f"N, 0 for the ordinary policy (default {REALTIME_PRIORITY} in "
+                        "realtime, 0 in lockstep; needs root or CAP_SYS_NICE, else a warning)")
     p.add_argument("--spin-us", type=float, default=DEFAULTS.spin_us, metavar="US",
                    help="realtime: the plant polls for this long before each deadline instead "
                         f"of sleeping (default {DEFAULTS.spin_us:g})")
@@ -353,11 +353,17 @@ def _dispatch(args: argparse.Namespace) -> int:
 def _options(args: argparse.Namespace) -> Options:
     """The options record with what this command line sets."""
     return dataclasses.replace(DEFAULTS, clock=args.clock, timeout_s=args.timeout_s,
-                               apply_at=args.apply_at, rt_priority=args.rt_priority,
+                               apply_at=args.apply_at, rt_priority=_rt_priority(args),
                                spin_us=args.spin_us,
                                startup_timeout_s=getattr(args, "startup_timeout_s",
                                                          DEFAULTS.startup_timeout_s),
                                pin_cpu=_pin_cpu(args))
+
+
+def _rt_priority(args: argparse.Namespace) -> int:
+    if args.rt_priority is not None:
+        return int(args.rt_priority)
+    return REALTIME_PRIORITY if args.clock == "realtime" else 0
 
 
 def _pin_cpu(args: argparse.Namespace) -> int | None:
@@ -563,9 +569,10 @@ def _run(args: argparse.Namespace, sc: Scenario) -> int:
     from etc_cosim.shell.launch import launch
 
     role_args = _passthrough(args, ("scenario", "overrides", "clock", "timeout_s", "apply_at",
-                                    "rt_priority", "spin_us", "lowlatency", "lease_ms", "secure"))
+                                    "spin_us", "lowlatency", "lease_ms", "secure"))
     role_args += ["--run-id", sc.run.run_id]
     role_args += ["--no-pin"] if opts.pin_cpu is None else ["--pin-cpu", str(opts.pin_cpu)]
+    role_args += ["--rt-priority", str(opts.rt_priority)]
     if args.verbose:
         role_args.insert(0, "-v")
     plant_args = _passthrough(args, ("json", "trace", "quiet"))

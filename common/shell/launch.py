@@ -45,7 +45,7 @@ def _spawn(role: str, args: list[str], **kw: Any) -> Child:
 def _start_router(endpoint: str, lowlatency: bool, secure: str | None, opts: Options,
                   peers: list[str] | None = None) -> Child:
     args = ["--listen", endpoint, *(["--lowlatency"] if lowlatency else []),
-            *(["--rt-priority", str(opts.rt_priority)] if opts.clock == "realtime" else []),
+            "--rt-priority", str(opts.rt_priority),
             *(["--secure", secure] if secure else []),
             *(a for p in peers or [] for a in ("--connect", p))]
     router = _spawn("router", args, stdout=subprocess.PIPE, text=True)

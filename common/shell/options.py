@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 CLOCKS = ("lockstep", "realtime")
+REALTIME_PRIORITY = 10   # the command line's --rt-priority on the realtime clock (README)
 
 
 class OptionError(ValueError):
@@ -24,7 +25,7 @@ class Options:
     apply_at: float = 0.5              # realtime: the servo runs at t_k + apply_at h at the latest
     pin_cpu: int | None = 0            # lockstep: one CPU for every role, cheaper wake-ups;
                                        # realtime: none (the command line decides, README)
-    rt_priority: int = 10              # realtime: SCHED_FIFO priority of each role (0: none)
+    rt_priority: int = 0               # SCHED_FIFO priority of each role (0: the ordinary policy)
     spin_us: float = 0.0               # realtime: the plant polls instead of sleeping this
                                        # long before each deadline
     # -- the roles -----------------------------------------------------------------------

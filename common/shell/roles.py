@@ -83,6 +83,14 @@ def pin(cpu: int | None) -> None:
             log.warning("cannot pin to CPU %s: %s", cpu, exc)
 
 
+def _prepare(opts: Options) -> dict[str, Any] | None:
+    """Realtime: the whole preparation (realtime.py); lockstep: only the scheduling policy."""
+    if opts.clock == "realtime":
+        return realtime.enter(opts.rt_priority)
+    realtime.schedule(opts.rt_priority)
+    return None
+
+
 def _attach(fabric: Fabric, node: Node, keys: Keys) -> None:
     fabric.subscribe(keys.subscription(link) for link in node.subscriptions)
     control = [link for link in node.publications if link != TRUTH]
@@ -104,7 +112,7 @@ def serve_responder(sc: Scenario, role: str, net: NetConfig, opts: Options) -> i
     n = sc.n_joints
     keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
     node = wiring.responder(sc, role, lockstep=opts.clock == "lockstep")
-    setup = realtime.enter(opts.rt_priority) if opts.clock == "realtime" else None
+    setup = _prepare(opts)
     ep = Endpoint(node, codec, keys, wiring.impairments(sc, node.subscriptions),
                   time.perf_counter if opts.clock == "realtime" else None)
     with open_session(net) as session:
@@ -174,7 +182,7 @@ def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = F
     extra: dict[str, Any] = {}
     wall = 0.0
     bar = Progress(plant.samples, sc.run.period_s, enabled=progress)
-    setup = realtime.enter(opts.rt_priority) if opts.clock == "realtime" else None
+    setup = _prepare(opts)
     with open_session(net) as session:
         fabric = stop.fabric = Fabric(session, keys, PLANT)
         _attach(fabric, plant, keys)
