@@ -21,6 +21,17 @@ CLAIMS: dict[str, dict[str, Any]] = {
     "paper-q0-pos-neg.toml": {"initial.q": (0.1, -0.1)},
     "study-initial-states.toml": {"sweep.vary": ("initial.q[0]=-0.5:0.5:21",
                                                  "initial.q[1]=-0.5:0.5:21")},
+    "study-montecarlo.toml": {
+        "impair.sample.loss": 0.05,
+        "montecarlo.runs": 200, "montecarlo.seed": 1,
+        "montecarlo.draw": ("initial.q[0]=uniform(-0.5, 0.5)", "initial.q[1]=uniform(-0.5, 0.5)",
+                            "initial.qd[0]=uniform(-0.2, 0.2)", "initial.qd[1]=uniform(-0.2, 0.2)",
+                            "disturbance.force_gain=uniform(0.5, 2.0)",
+                            "disturbance.force_phase[0]=uniform(0, 6.283185307179586)",
+                            "disturbance.force_phase[1]=uniform(0, 6.283185307179586)",
+                            "trajectory.amplitude[0][0]=uniform(0.3, 0.7)",
+                            "trajectory.amplitude[1][0]=uniform(0.3, 0.7)",
+                            "impair.seed=integers(0, 1000000)")},
     # every trigger kind's parameters, for the comparison; the paper's own run is unchanged
     "compare.toml": {"trigger.period_samples": 94, "trigger.sigma": 0.5,
                      "trigger.dynamic_lambda": 1.0, "trigger.dynamic_theta": 10.0,
@@ -40,9 +51,15 @@ KEPT = ("observer", "control", "run.period_s", "run.duration_s", "trigger.etc",
         "disturbance.c_ratio", "disturbance.g_ratio", "disturbance.force")
 
 
-def _flat(s: config.Scenario) -> dict[str, Any]:
-    return {f"{section}.{key}": value
-            for section, table in s.to_dict().items() for key, value in table.items()}
+def _flat(s: config.Scenario | dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Every setting by its dotted name (impair.sample.loss)."""
+    out: dict[str, Any] = {}
+    for key, value in (s.to_dict() if isinstance(s, config.Scenario) else s).items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
 
 
 def _tuples(x: Any) -> Any:
