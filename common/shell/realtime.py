@@ -4,8 +4,9 @@ Each step is what real-time software does, and each was measured on a 2-core VM 
 
 - SCHED_FIFO at `priority` (root or CAP_SYS_NICE): a woken role runs before any ordinary
   process, and Zenoh's threads, started after this, inherit the policy. Without the permission
-  the role warns and keeps the ordinary policy. The routers `etc-cosim run` starts for a
-  realtime run get the same policy (in client mode every message passes one).
+  the role warns and keeps the ordinary policy. The routers `etc-cosim run` starts get the
+  roles' priority (in client mode every message passes one). In lockstep only this step is
+  taken, and only when asked for (`--rt-priority`).
 - timer slack of 1 ns: an ordinary process's timed waits end up to 50 us late by default.
 - memory locked (mlockall): no page fault in the loop.
 - the garbage collector frozen and off for the run: a full collection stalled a sample for 10 ms.
