@@ -49,7 +49,7 @@ def schedule(priority: int) -> bool:
 def enter(priority: int) -> dict[str, Any]:
     """Prepare this process for the wall clock; return what was applied (for the report)."""
     applied: dict[str, Any] = {"policy": "SCHED_OTHER", "priority": 0, "memory_locked": False,
-                               "timer_slack_ns": None, "gc": "on"}
+                               "timer_slack_ns": None, "gc": "frozen and off during the run"}
     if schedule(priority):
         applied.update(policy="SCHED_FIFO", priority=priority)
     try:
@@ -65,7 +65,6 @@ def enter(priority: int) -> dict[str, Any]:
     gc.collect()
     gc.freeze()
     gc.disable()
-    applied["gc"] = "frozen and off during the run"
     return applied
 
 

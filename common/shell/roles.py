@@ -353,7 +353,7 @@ class _Loop:
                         return
                 due = ep.next_due()
                 wait = remaining - spin if due is None else min(remaining - spin, due - clock())
-                item = fabric.next(wait) if wait > 0 else fabric.next(0.0)
+                item = fabric.next(max(wait, 0.0))
                 fabric.send(ep.release())
                 if item is None:
                     if remaining <= 0:
