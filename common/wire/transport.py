@@ -1,7 +1,7 @@
 """The Zenoh transport: the only module that imports zenoh.
 
 Each process runs one node through a Fabric: subscribers that only hand samples to the node's
-thread (an unbounded queue, so nothing is dropped and no Zenoh thread ever waits on the node),
+thread (an unbounded inbox, so nothing is dropped and no Zenoh thread ever waits on the node),
 reliable publishers with congestion control BLOCK on every key the node sends on (DROP loses
 messages in loopback bursts), a liveliness token, a queryable serving the node's counters, and
 the end-of-run signal.
@@ -14,7 +14,6 @@ import dataclasses
 import json
 import logging
 import os
-import queue
 import secrets
 import time
 from collections.abc import Callable, Iterable
@@ -24,6 +23,7 @@ from typing import Any
 
 import zenoh
 
+from etc_cosim.wire.inbox import Inbox
 from etc_cosim.wire.keys import Keys
 
 log = logging.getLogger(__name__)
@@ -115,7 +115,7 @@ class Fabric:
 
     def __init__(self, session: zenoh.Session, keys: Keys, name: str):
         self.session, self.keys, self.name = session, keys, name
-        self.inbox: queue.SimpleQueue[tuple[int, str, Any]] = queue.SimpleQueue()
+        self.inbox: Inbox[tuple[int, str, Any]] = Inbox()
         self._entities: list[Any] = []          # keep every declared entity alive
         self._pubs: dict[str, zenoh.Publisher] = {}
         self._awaited: list[str] = []           # publishers `wait_matched` waits for
@@ -201,10 +201,7 @@ class Fabric:
         self.inbox.put((WAKE, "", None))
 
     def next(self, timeout_s: float | None) -> tuple[int, str, Any] | None:
-        try:
-            return self.inbox.get(timeout=timeout_s)
-        except queue.Empty:
-            return None
+        return self.inbox.get(timeout_s)
 
     @staticmethod
     def reply(query: zenoh.Query, payload: bytes) -> None:

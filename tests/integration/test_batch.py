@@ -140,8 +140,10 @@ def test_a_worker_killed_mid_sweep_costs_only_its_cells(tmp_path, local, dask_cl
     _same(rows(tmp_path), rows(reference))
 
 
-def test_an_interrupted_sweep_started_again_computes_only_the_missing_runs(tmp_path, local):
-    proc = subprocess.Popen([*CLI, "sweep", *GRID, "--out", str(tmp_path), "--jobs", "1"],
+def test_an_interrupted_sweep_started_again_computes_only_the_missing_runs(tmp_path):
+    # runs of 6 s take ~0.4 s each: a loaded machine still sees 3 rows well before the end
+    grid = [*GRID[:-1], "run.duration_s=6"]
+    proc = subprocess.Popen([*CLI, "sweep", *grid, "--out", str(tmp_path), "--jobs", "1"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     try:
@@ -156,10 +158,12 @@ def test_an_interrupted_sweep_started_again_computes_only_the_missing_runs(tmp_p
     assert "the same command computes only the rest" in err and "Traceback" not in err
     stored = len(rows(tmp_path))
     assert 3 <= stored < 8
-    res = cli("sweep", *GRID, "--out", str(tmp_path), "--jobs", "2")
+    res = cli("sweep", *grid, "--out", str(tmp_path), "--jobs", "2")
     assert f"({8 - stored} computed now, {stored} from" in res.stdout
-    _same(rows(tmp_path), local)
-    again = cli("sweep", *GRID, "--out", str(tmp_path))
+    reference = tmp_path / "reference"
+    cli("sweep", *grid, "--out", str(reference), "--jobs", "2")
+    _same(rows(tmp_path), rows(reference))
+    again = cli("sweep", *grid, "--out", str(tmp_path))
     assert "(0 computed now, 8 from" in again.stdout
 
 

@@ -85,15 +85,12 @@ def test_zenoh_equals_memory_bit_for_bit_under_impairments(tmp_path):
     assert rep["plant"] == mem.report["plant"]
 
 
-@pytest.mark.quarantine(reason="under load this realtime run sometimes crawls (158 samples in "
-                               "130 s): 2 of 27 runs beside three CPU hogs, then 0 of 100; the "
-                               "cause is not found. Run it with `-m quarantine`")
 def test_realtime_applies_impairments_in_wall_time(tmp_path):
     cli("run", "--clock", "realtime", "--set", "run.duration_s=2",
         "--set", "impair.command.delay_ms=3", "--set", "impair.sample.loss=0.2",
         "--quiet", "--json", str(tmp_path / "rt.json"), "--trace", str(tmp_path / "rt.npz"))
     rep, _ = load_run(tmp_path, "rt")
-    # once, under load, this run crawled (320 samples in 130 s): a clock, not a crawl
+    # it once stalled for minutes (a SimpleQueue timeout turned into forever: wire/inbox.py)
     assert rep["realtime"]["samples"] == 2000 and rep["wall_time_s"] < 10
     assert rep["links"]["sample"]["lost_messages"] > 0
     for p in rep["realtime"]["command_rtt_us"]:
