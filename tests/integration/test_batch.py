@@ -140,12 +140,13 @@ def test_a_worker_killed_mid_sweep_costs_only_its_cells(tmp_path, local, dask_cl
     _same(rows(tmp_path), rows(reference))
 
 
-def test_an_interrupted_sweep_started_again_computes_only_the_missing_runs(tmp_path):
-    # runs of 6 s take ~0.4 s each: a loaded machine still sees 3 rows well before the end
-    grid = [*GRID[:-1], "run.duration_s=6"]
-    proc = subprocess.Popen([*CLI, "sweep", *grid, "--out", str(tmp_path), "--jobs", "1"],
+def test_an_interrupted_sweep_started_again_computes_only_the_missing_runs(tmp_path, local):
+    # a test run in the background (`cmd &`) starts with SIGINT ignored, and so would the
+    # sweep, which must then (like any command) not react to it: give it a terminal's default
+    proc = subprocess.Popen([*CLI, "sweep", *GRID, "--out", str(tmp_path), "--jobs", "1"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         _wait_rows(tmp_path, 3, proc)
         os.killpg(proc.pid, signal.SIGINT)            # Ctrl-C reaches the whole group
@@ -158,12 +159,10 @@ def test_an_interrupted_sweep_started_again_computes_only_the_missing_runs(tmp_p
     assert "the same command computes only the rest" in err and "Traceback" not in err
     stored = len(rows(tmp_path))
     assert 3 <= stored < 8
-    res = cli("sweep", *grid, "--out", str(tmp_path), "--jobs", "2")
+    res = cli("sweep", *GRID, "--out", str(tmp_path), "--jobs", "2")
     assert f"({8 - stored} computed now, {stored} from" in res.stdout
-    reference = tmp_path / "reference"
-    cli("sweep", *grid, "--out", str(reference), "--jobs", "2")
-    _same(rows(tmp_path), rows(reference))
-    again = cli("sweep", *grid, "--out", str(tmp_path))
+    _same(rows(tmp_path), local)
+    again = cli("sweep", *GRID, "--out", str(tmp_path))
     assert "(0 computed now, 8 from" in again.stdout
 
 

@@ -28,7 +28,8 @@ def test_a_waiting_get_wakes_for_a_put_from_another_thread():
     for timeout in (None, 5.0):
         box: Inbox[str] = Inbox()
         got: list[str | None] = []
-        waiter = threading.Thread(target=lambda: got.append(box.get(timeout)), daemon=True)
+        waiter = threading.Thread(target=lambda b=box, g=got, t=timeout: g.append(b.get(t)),
+                                  daemon=True)
         waiter.start()
         time.sleep(0.05)            # the waiter is asleep by now
         t = time.perf_counter()
