@@ -21,6 +21,8 @@ from etc_cosim.shell.launch import ETC_COSIM
 
 VARIANTS = {
     "default": [],                                  # every role pinned to CPU 0
+    "callbacks": ["--no-hot-link"],                 # every link through a Python callback
+    "callbacks-unpinned": ["--no-hot-link", "--no-pin"],
     "lowlatency": ["--lowlatency"],
     "unpinned": ["--no-pin"],
     "fifo": ["--rt-priority", "10"],                # every process SCHED_FIFO (needs root)

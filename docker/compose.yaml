@@ -16,8 +16,8 @@
 # Settings from the environment: ETC_COSIM_ROUTER_PORT (the router's port on the host, 7447),
 # ETC_COSIM_PYTHON_IMAGE (the base image, python:3.11-slim), ETC_COSIM_MONITOR (0 or 1).
 #
-# The roles are pinned to CPU 0, as `etc-cosim run` pins them: a lockstep sample is a chain of
-# wake-ups, and on a small machine a wake-up across CPUs costs more than the work itself.
+# The roles are pinned to CPU 0 (`--pin-cpu 0`): a lockstep sample is a chain of wake-ups through
+# the routers, and in containers a wake-up across CPUs cost more than the work itself (README).
 # Two linked routers, so that none is a single point of failure: every role knows both, the
 # controller tries router2 first, the others router.
 x-role: &role
@@ -70,7 +70,7 @@ services:
         condition: service_started
     command: ["plant", "--scenario", "/app/scenarios/paper.toml", "--run-id", "docker",
               "--mode", "client", "--connect", "tls/router:7447", "--connect", "tls/router2:7447",
-              "--secure", "/certs",
+              "--secure", "/certs", "--pin-cpu", "0",
               "--json", "/out/report.json", "--trace", "/out/trace.npz"]
     environment:
       ETC_COSIM_MONITOR: ${ETC_COSIM_MONITOR:-0}   # 1: wait for the monitor, send it the truth
@@ -91,7 +91,7 @@ services:
       - ./certs:/certs:ro
     command: ["observer", "--scenario", "/app/scenarios/paper.toml", "--run-id", "docker",
               "--mode", "client", "--connect", "tls/router:7447", "--connect", "tls/router2:7447",
-              "--secure", "/certs"]
+              "--secure", "/certs", "--pin-cpu", "0"]
     healthcheck:
       test: ["CMD", "etc-cosim", "probe", "--role", "observer", "--run-id", "docker",
              "--connect", "tls/router:7447", "--connect", "tls/router2:7447", "--secure", "/certs"]
@@ -105,7 +105,7 @@ services:
       - ./certs:/certs:ro
     command: ["controller", "--scenario", "/app/scenarios/paper.toml", "--run-id", "docker",
               "--mode", "client", "--connect", "tls/router2:7447", "--connect", "tls/router:7447",
-              "--secure", "/certs"]
+              "--secure", "/certs", "--pin-cpu", "0"]
     healthcheck:
       test: ["CMD", "etc-cosim", "probe", "--role", "controller", "--run-id", "docker",
              "--connect", "tls/router2:7447", "--connect", "tls/router:7447", "--secure", "/certs"]

@@ -68,12 +68,10 @@ def _clock_args(p: argparse.ArgumentParser) -> None:
                    help="lockstep: virtual time, deterministic, as fast as possible; "
                         "realtime: samples paced at h on the wall clock")
     p.add_argument("--no-pin", action="store_true",
-                   help="do not pin the co-simulation processes to one CPU (the default for "
-                        "the realtime clock)")
+                   help="do not pin the co-simulation processes to a CPU (the default)")
     p.add_argument("--pin-cpu", type=int,
-                   help=f"pin every role to this CPU (default: CPU {DEFAULTS.pin_cpu} in "
-                        "lockstep, where it is faster; none in realtime, where spreading the "
-                        "roles gives the better tail: see README)")
+                   help="pin every role to this CPU (default none: spreading the roles over "
+                        "the CPUs was faster in both clocks here, see README)")
     p.add_argument("--rt-priority", type=int, metavar="N",
                    help="run every role (and the routers `run` starts) at SCHED_FIFO priority "
                         f"N, 0 for the ordinary policy (default {REALTIME_PRIORITY} in "
@@ -81,6 +79,9 @@ def _clock_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--spin-us", type=float, default=DEFAULTS.spin_us, metavar="US",
                    help="realtime: the plant polls for this long before each deadline instead "
                         f"of sleeping (default {DEFAULTS.spin_us:g})")
+    p.add_argument("--no-hot-link", action="store_true",
+                   help="lockstep: hand the link heard every sample to the node through a "
+                        "Python callback like the others, not through a channel it reads itself")
     p.add_argument("--timeout-s", type=float, default=DEFAULTS.timeout_s,
                    help="lockstep: the longest wait for an answer before the run fails "
                         f"(default {DEFAULTS.timeout_s:g})")
@@ -354,7 +355,7 @@ def _options(args: argparse.Namespace) -> Options:
     """The options record with what this command line sets."""
     return dataclasses.replace(DEFAULTS, clock=args.clock, timeout_s=args.timeout_s,
                                apply_at=args.apply_at, rt_priority=_rt_priority(args),
-                               spin_us=args.spin_us,
+                               spin_us=args.spin_us, hot_link=not args.no_hot_link,
                                startup_timeout_s=getattr(args, "startup_timeout_s",
                                                          DEFAULTS.startup_timeout_s),
                                pin_cpu=_pin_cpu(args))
@@ -371,7 +372,7 @@ def _pin_cpu(args: argparse.Namespace) -> int | None:
         return None
     if args.pin_cpu is not None:
         return int(args.pin_cpu)
-    return DEFAULTS.pin_cpu if args.clock == "lockstep" else None
+    return DEFAULTS.pin_cpu
 
 
 def _router(args: argparse.Namespace) -> int:
@@ -569,7 +570,8 @@ def _run(args: argparse.Namespace, sc: Scenario) -> int:
     from etc_cosim.shell.launch import launch
 
     role_args = _passthrough(args, ("scenario", "overrides", "clock", "timeout_s", "apply_at",
-                                    "spin_us", "lowlatency", "lease_ms", "secure"))
+                                    "spin_us", "no_hot_link", "lowlatency", "lease_ms",
+                                    "secure"))
     role_args += ["--run-id", sc.run.run_id]
     role_args += ["--no-pin"] if opts.pin_cpu is None else ["--pin-cpu", str(opts.pin_cpu)]
     role_args += ["--rt-priority", str(opts.rt_priority)]

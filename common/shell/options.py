@@ -23,11 +23,12 @@ class Options:
     timeout_s: float = 10.0            # lockstep: longest silence before the run is declared hung
     startup_timeout_s: float = 60.0    # how long a role waits for the others to appear
     apply_at: float = 0.5              # realtime: the servo runs at t_k + apply_at h at the latest
-    pin_cpu: int | None = 0            # lockstep: one CPU for every role, cheaper wake-ups;
-                                       # realtime: none (the command line decides, README)
+    pin_cpu: int | None = None         # pin every role to this CPU (none: faster here, README)
     rt_priority: int = 0               # SCHED_FIFO priority of each role (0: the ordinary policy)
     spin_us: float = 0.0               # realtime: the plant polls instead of sleeping this
                                        # long before each deadline
+    hot_link: bool = True              # lockstep: the link heard every sample skips the Python
+                                       # callback (transport.py)
     # -- the roles -----------------------------------------------------------------------
     resend_s: float = 0.2              # lockstep: silence after which the plant publishes again
                                        # what is unanswered (a message may die with a router)

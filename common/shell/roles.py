@@ -24,8 +24,11 @@ from etc_cosim.plant.node import PlantNode
 from etc_cosim.protocol import (
     COMMAND,
     CONTROLLER,
+    ESTIMATE,
+    MEASUREMENT,
     MONITOR,
     NOCOMMAND,
+    OBSERVER,
     PEERS,
     PLANT,
     TRUTH,
@@ -58,6 +61,7 @@ from etc_cosim.wire.transport import (
 log = logging.getLogger(__name__)
 
 LATE_ITEMS = 64   # realtime: what a late plant still handles before its next sample
+EVERY_SAMPLE = {PLANT: ESTIMATE, OBSERVER: MEASUREMENT}   # the link each node hears every sample
 
 
 class Stop:
@@ -91,8 +95,10 @@ def _prepare(opts: Options) -> dict[str, Any] | None:
     return None
 
 
-def _attach(fabric: Fabric, node: Node, keys: Keys) -> None:
-    fabric.subscribe(keys.subscription(link) for link in node.subscriptions)
+def _attach(fabric: Fabric, node: Node, keys: Keys, opts: Options) -> None:
+    hot = EVERY_SAMPLE.get(node.name) if opts.clock == "lockstep" and opts.hot_link else None
+    fabric.subscribe([keys.subscription(link) for link in node.subscriptions],
+                     hot=None if hot is None else keys.subscription(hot))
     control = [link for link in node.publications if link != TRUTH]
     fabric.publish(key for link in control for key in keys.keys_of(link))
     # The monitor subscribes to the whole run, which a secure router does not reveal to the
@@ -117,7 +123,7 @@ def serve_responder(sc: Scenario, role: str, net: NetConfig, opts: Options) -> i
                   time.perf_counter if opts.clock == "realtime" else None)
     with open_session(net) as session:
         fabric = stop.fabric = Fabric(session, keys, role)
-        _attach(fabric, node, keys)
+        _attach(fabric, node, keys, opts)
         fabric.watch_end()
         fabric.serve_stats()
         fabric.announce(opts.startup_timeout_s)
@@ -185,7 +191,7 @@ def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = F
     setup = _prepare(opts)
     with open_session(net) as session:
         fabric = stop.fabric = Fabric(session, keys, PLANT)
-        _attach(fabric, plant, keys)
+        _attach(fabric, plant, keys, opts)
         loop = _Loop(fabric, ep, plant, keys, stop, opts, bar)
         try:
             fabric.wait_alive(peers, opts.startup_timeout_s, loop.control)

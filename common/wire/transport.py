@@ -5,6 +5,13 @@ thread (an unbounded inbox, so nothing is dropped and no Zenoh thread ever waits
 reliable publishers with congestion control BLOCK on every key the node sends on (DROP loses
 messages in loopback bursts), a liveliness token, a queryable serving the node's counters, and
 the end-of-run signal.
+
+In lockstep the link a node hears every sample (the plant's estimate, the observer's
+measurement) is "hot": Zenoh's network thread puts its samples in a channel the node's thread
+reads itself, with no Python callback and no second thread hop on the way (about 25 us less per
+round trip here). The node's thread then sleeps in that channel, so whatever arrives elsewhere
+rings it: an empty sample, with this process's secret as attachment, put on the hot key for
+this session only. A heartbeat rings it too, for timeouts and signal handlers.
 """
 
 from __future__ import annotations
@@ -15,6 +22,7 @@ import json
 import logging
 import os
 import secrets
+import threading
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -32,6 +40,8 @@ log = logging.getLogger(__name__)
 DATA, QUERY, END, ALIVE, GONE, WAKE = range(6)
 MATCH_POLL_S = 0.001     # how often to look at a publisher's matching status
 ROUTER_POLL_S = 0.05     # how often a router looks at its stop flag
+HEARTBEAT_S = 0.02       # a hot wait wakes this often: timeouts and signals lag by this much
+HOT_CAPACITY = 1 << 16   # samples a hot channel holds before Zenoh's thread waits for the node
 
 
 class TransportError(RuntimeError):
@@ -113,8 +123,10 @@ def open_session(net: NetConfig) -> zenoh.Session:
 class Fabric:
     """One process's view of a run on Zenoh."""
 
-    def __init__(self, session: zenoh.Session, keys: Keys, name: str):
+    def __init__(self, session: zenoh.Session, keys: Keys, name: str,
+                 heartbeat_s: float = HEARTBEAT_S):
         self.session, self.keys, self.name = session, keys, name
+        self.heartbeat_s = heartbeat_s
         self.inbox: Inbox[tuple[int, str, Any]] = Inbox()
         self._entities: list[Any] = []          # keep every declared entity alive
         self._pubs: dict[str, zenoh.Publisher] = {}
@@ -122,7 +134,13 @@ class Fabric:
         self.alive: set[str] = set()            # nodes with a token
         self._tokens: dict[str, set[str]] = {}  # node -> the instances holding a token
         self.instance = f"{os.getpid()}-{secrets.token_hex(4)}"   # this process, this start
-        put = self.inbox.put
+        self._hot: zenoh.Subscriber[zenoh.Handler[zenoh.Sample]] | None = None
+        self._hot_key = ""
+        self._secret = secrets.token_bytes(16)      # marks this process's own rings
+        self._closed = threading.Event()
+        self._ringing = threading.Lock()
+        self._heartbeat: threading.Thread | None = None
+        put = self._put
 
         def on_alive(s: zenoh.Sample) -> None:
             node, instance = str(s.key_expr).rsplit("/", 2)[-2:]
@@ -137,23 +155,50 @@ class Fabric:
     # declaration is dropped by the router, and undeclaring it at the end makes the router log
     # an error ("Unknown subscriber", "Unknown id").
 
+    def _put(self, item: tuple[int, str, Any]) -> None:
+        """From Zenoh's threads: into the inbox, and wake a node asleep on its hot link."""
+        self.inbox.put(item)
+        if self._hot is not None:
+            self._ring()
+
+    def _ring(self) -> None:
+        # one ring at a time, and none once closing: a put racing the session's close fails
+        # it ("Already borrowed")
+        with self._ringing:
+            if self._hot is not None:
+                self.session.put(self._hot_key, b"", attachment=self._secret,
+                                 allowed_destination=zenoh.Locality.SESSION_LOCAL)
+
+    def _beat(self) -> None:
+        while not self._closed.wait(self.heartbeat_s):
+            self._ring()
+
     def watch_end(self) -> None:
         """Hear the plant's end of run (observer and controller; the plant only sends it)."""
-        put = self.inbox.put
+        put = self._put
 
         def on_end(s: zenoh.Sample) -> None:
             put((END, str(s.key_expr), s.payload.to_bytes()))
 
         self._entities.append(self.session.declare_subscriber(self.keys.sync("end"), on_end))
 
-    def subscribe(self, key_exprs: Iterable[str]) -> None:
-        put = self.inbox.put
+    def subscribe(self, key_exprs: Iterable[str], hot: str | None = None) -> None:
+        """Subscribe to each key expression; `hot` (one of them) goes to a channel instead."""
+        put = self._put
 
         def on_data(s: zenoh.Sample) -> None:
             put((DATA, str(s.key_expr), s.payload.to_bytes()))
 
         for ke in key_exprs:
-            self._entities.append(self.session.declare_subscriber(ke, on_data))
+            if ke != hot:
+                self._entities.append(self.session.declare_subscriber(ke, on_data))
+        if hot is not None:
+            self._hot_key = hot
+            self._hot = self.session.declare_subscriber(hot,
+                                                        zenoh.handlers.FifoChannel(HOT_CAPACITY))
+            self._entities.append(self._hot)
+            self._heartbeat = threading.Thread(target=self._beat, name="heartbeat", daemon=True)
+            self._heartbeat.start()
 
     def publish(self, keys: Iterable[str], express: bool = True, await_match: bool = True) -> None:
         for key in keys:
@@ -165,7 +210,7 @@ class Fabric:
 
     def serve_stats(self) -> None:
         """Answer the plant's query for this node's counters (observer and controller)."""
-        put = self.inbox.put
+        put = self._put
         self._entities.append(self.session.declare_queryable(
             self.keys.stats(self.name), lambda q: put((QUERY, "", q))))
 
@@ -197,11 +242,28 @@ class Fabric:
         self.session.put(key, payload, congestion_control=zenoh.CongestionControl.BLOCK)
 
     def wake(self) -> None:
-        """Make a blocked `next` return (from a signal handler)."""
+        """Make a blocked `next` return (from a signal handler, which runs on the node's thread:
+        a hot wait has already woken up to run it)."""
         self.inbox.put((WAKE, "", None))
 
     def next(self, timeout_s: float | None) -> tuple[int, str, Any] | None:
-        return self.inbox.get(timeout_s)
+        """The next item for the node, or None once `timeout_s` has passed."""
+        hot = self._hot
+        if hot is None:
+            return self.inbox.get(timeout_s)
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        while True:
+            item = self.inbox.get(0.0)
+            if item is not None:
+                return item
+            s = hot.try_recv()
+            if s is None:
+                if deadline is not None and time.monotonic() >= deadline:
+                    return None
+                s = hot.recv()
+            payload = s.payload.to_bytes()
+            if payload or s.attachment is None or s.attachment.to_bytes() != self._secret:
+                return DATA, str(s.key_expr), payload
 
     @staticmethod
     def reply(query: zenoh.Query, payload: bytes) -> None:
@@ -247,6 +309,11 @@ class Fabric:
         return out
 
     def close(self) -> None:
+        self._closed.set()
+        if self._heartbeat is not None:
+            self._heartbeat.join()
+        with self._ringing:
+            self._hot = None
         for e in reversed(self._entities):
             with contextlib.suppress(zenoh.ZError):
                 e.undeclare()

@@ -35,10 +35,11 @@ VARIANTS = {
 }
 
 
-def _compare_with_memory(tmp_path, name: str, args: list[str], duration_s: float) -> None:
+def _compare_with_memory(tmp_path, name: str, args: list[str], duration_s: float,
+                         flags: tuple[str, ...] = ()) -> None:
     sets = [args[i + 1] for i in range(0, len(args), 2)] + [f"run.duration_s={duration_s}"]
     mem = run_memory(config.load(None, sets))
-    cli("run", *args, "--set", f"run.duration_s={duration_s}", "--quiet",
+    cli("run", *args, *flags, "--set", f"run.duration_s={duration_s}", "--quiet",
         "--json", str(tmp_path / f"{name}.json"), "--trace", str(tmp_path / f"{name}.npz"))
     rep, trace = load_run(tmp_path, name)
     assert rep["scenario"]["transport"] == "zenoh"
@@ -49,6 +50,11 @@ def _compare_with_memory(tmp_path, name: str, args: list[str], duration_s: float
 @pytest.mark.parametrize("name", list(VARIANTS))
 def test_zenoh_lockstep_equals_the_memory_run_bit_for_bit(tmp_path, name):
     _compare_with_memory(tmp_path, name, VARIANTS[name], 3.0)
+
+
+def test_every_link_through_python_callbacks_gives_the_same_run(tmp_path):
+    """--no-hot-link: the estimate and the measurement reach their nodes like the other links."""
+    _compare_with_memory(tmp_path, "callbacks", [], 3.0, flags=("--no-hot-link",))
 
 
 @pytest.mark.slow
