@@ -322,4 +322,4 @@ class PlantNode:
         self.tau_prev = tau
         self._w_hat_last, self._w_hat = self._w_hat, None
         self.k += 1
-        return truth if self.done else truth + self._sample()
+        return truth if self.done else self._sample() + truth   # the critical message first

@@ -37,7 +37,9 @@ def serve_monitor(sc: Scenario, net: NetConfig, opts: Options, sink: dict[str, A
     final: dict[str, Any] | None = None
     with open_session(net) as session:
         fabric = stop.fabric = Fabric(session, keys, MONITOR)
-        fabric.subscribe([f"{keys.root}/**"])
+        everything = f"{keys.root}/**"
+        fabric.subscribe([everything], hot=everything if opts.hot_link else None,
+                         ring=f"{keys.root}/ring/{MONITOR}")
         fabric.announce(opts.startup_timeout_s)
         ending_by: float | None = None   # after the end, other publishers' last messages may lag
         while not stop.flag:

@@ -182,8 +182,10 @@ class Fabric:
 
         self._entities.append(self.session.declare_subscriber(self.keys.sync("end"), on_end))
 
-    def subscribe(self, key_exprs: Iterable[str], hot: str | None = None) -> None:
-        """Subscribe to each key expression; `hot` (one of them) goes to a channel instead."""
+    def subscribe(self, key_exprs: Iterable[str], hot: str | None = None,
+                  ring: str | None = None) -> None:
+        """Subscribe to each key expression; `hot` (one of them) goes to a channel instead,
+        rung on `ring` (a key it matches; the hot key itself by default)."""
         put = self._put
 
         def on_data(s: zenoh.Sample) -> None:
@@ -193,7 +195,7 @@ class Fabric:
             if ke != hot:
                 self._entities.append(self.session.declare_subscriber(ke, on_data))
         if hot is not None:
-            self._hot_key = hot
+            self._hot_key = ring or hot
             self._hot = self.session.declare_subscriber(hot,
                                                         zenoh.handlers.FifoChannel(HOT_CAPACITY))
             self._entities.append(self._hot)
