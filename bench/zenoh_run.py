@@ -1,6 +1,6 @@
 """Wall time of the default scenario on the memory transport and on Zenoh lockstep, side by side.
 
-    python bench/zenoh_run.py [--runs 5] [--duration-s 40] [--variant pinned --variant unpinned]
+    python bench/zenoh_run.py [--runs 5] [--duration-s 40] [--variant default --variant pinned]
 
 Runs are interleaved (memory, then each Zenoh variant, repeated) so that machine noise hits all
 alike; prints every run, the medians and the Zenoh/memory ratios. The wall time is the plant's
@@ -20,13 +20,13 @@ from pathlib import Path
 from etc_cosim.shell.launch import ETC_COSIM
 
 VARIANTS = {
-    "default": [],                                  # every role pinned to CPU 0
+    "default": [],                                  # unpinned, the hot link on
     "callbacks": ["--no-hot-link"],                 # every link through a Python callback
-    "callbacks-unpinned": ["--no-hot-link", "--no-pin"],
+    "pinned": ["--pin-cpu", "0"],                   # every role on CPU 0
+    "callbacks-pinned": ["--no-hot-link", "--pin-cpu", "0"],
     "lowlatency": ["--lowlatency"],
-    "unpinned": ["--no-pin"],
     "fifo": ["--rt-priority", "10"],                # every process SCHED_FIFO (needs root)
-    "fifo-unpinned": ["--rt-priority", "10", "--no-pin"],
+    "fifo-pinned": ["--rt-priority", "10", "--pin-cpu", "0"],
     "secure": ["--secure", "CERTS"],                # mutual TLS, client mode, the router's ACL
 }
 

@@ -8,10 +8,11 @@ the end-of-run signal.
 
 In lockstep the link a node hears every sample (the plant's estimate, the observer's
 measurement) is "hot": Zenoh's network thread puts its samples in a channel the node's thread
-reads itself, with no Python callback and no second thread hop on the way (about 25 us less per
-round trip here). The node's thread then sleeps in that channel, so whatever arrives elsewhere
-rings it: an empty sample, with this process's secret as attachment, put on the hot key for
-this session only. A heartbeat rings it too, for timeouts and signal handlers.
+reads itself, with no Python callback and no second thread hop on the way (25-40 us less per
+round trip here; the channel holds 65,536 samples before Zenoh's thread waits for the node).
+The node's thread then sleeps in that channel, so whatever arrives elsewhere rings it: an empty
+sample, with this process's secret as attachment, put on the hot key for this session only. A
+heartbeat rings it too, for timeouts and signal handlers.
 """
 
 from __future__ import annotations
