@@ -87,6 +87,8 @@ services:
   observer:                            # beside the plant: one robot, one network namespace
     <<: *role
     network_mode: "service:robot"
+    environment:
+      ETC_COSIM_MONITOR: ${ETC_COSIM_MONITOR:-0}   # 1: wait for the monitor before joining
     volumes:
       - ./certs:/certs:ro
     command: ["observer", "--scenario", "/app/scenarios/paper.toml", "--run-id", "docker",
@@ -101,6 +103,8 @@ services:
 
   controller:                          # the remote side of both gated links
     <<: *role
+    environment:
+      ETC_COSIM_MONITOR: ${ETC_COSIM_MONITOR:-0}   # 1: wait for the monitor before joining
     volumes:
       - ./certs:/certs:ro
     command: ["controller", "--scenario", "/app/scenarios/paper.toml", "--run-id", "docker",

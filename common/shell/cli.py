@@ -246,11 +246,12 @@ def _parser() -> argparse.ArgumentParser:
         _scenario_args(rp)
         _clock_args(rp)
         _net_args(rp, None)
+        rp.add_argument("--monitor", action="store_true",
+                        help="wait for a monitor before joining, so that it hears every message "
+                             "from the first; the plant also publishes ground truth and the "
+                             f"report to it (also on when {MONITOR_ENV}=1)")
         if role == PLANT:
             _output_args(rp)
-            rp.add_argument("--monitor", action="store_true",
-                            help="wait for a monitor, publish ground truth and the report to it "
-                                 f"(also on when {MONITOR_ENV}=1)")
 
     mo = sub.add_parser(MONITOR, help="listen to a run and record it in Rerun")
     _scenario_args(mo)
@@ -581,7 +582,6 @@ def _run(args: argparse.Namespace, sc: Scenario) -> int:
     monitor_args = _passthrough(args, ("rerun_save", "rerun_connect", "rerun_spawn",
                                        "rerun_serve"))
     if monitor_args:
-        plant_args.append("--monitor")
         monitor_args += _passthrough(args, ("counts_json",))
     timeout = args.run_timeout_s or opts.run_timeout_s(sc.run.duration_s)
     try:
@@ -627,9 +627,9 @@ def _role(args: argparse.Namespace, sc: Scenario) -> int:
             from etc_cosim.shell.monitor_role import serve_monitor
 
             return serve_monitor(sc, net, opts, _sink(args), args.counts_json)
-        if args.command != PLANT:
-            return serve_responder(sc, args.command, net, opts)
         monitored = args.monitor or os.environ.get(MONITOR_ENV, "0") == "1"
+        if args.command != PLANT:
+            return serve_responder(sc, args.command, net, opts, monitored)
         result = serve_plant(sc, net, opts, monitored=monitored, progress=not args.quiet)
     except TransportError as exc:
         print(f"etc-cosim {args.command}: {exc}", file=sys.stderr)

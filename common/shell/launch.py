@@ -100,10 +100,12 @@ def launch(role_args: list[str], plant_args: list[str], connect: list[str],
                 return ["--connect", order[0], "--listen", "tcp/127.0.0.1:0"]
             return [a for ep in order for a in ("--connect", ep)]   # clients: all, in order
 
-        if monitor_args:   # on another CPU than the roles: it must never slow them down
+        watched: list[str] = []
+        if monitor_args:   # on another CPU than pinned roles: it must never slow them down
             infra.append(_spawn(MONITOR, [*_other_cpu(role_args), *net(MONITOR), *monitor_args]))
+            watched = ["--monitor"]      # every role waits for it: it hears all from the first
         for role in (*(r for r in ROLES if r != PLANT), PLANT):   # the plant last: it waits
-            roles.append(_spawn(role, [*role_args, *net(role),
+            roles.append(_spawn(role, [*role_args, *net(role), *watched,
                                        *(plant_args if role == PLANT else [])]))
         code = _watch(roles, run_timeout_s, interrupted, opts)
         if monitor_args:

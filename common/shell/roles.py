@@ -111,8 +111,13 @@ def _stats(ep: Endpoint, extra: dict[str, Any] | None = None) -> bytes:
     return encode_stats(ep.node.name, ep.ledger.to_dict(), extra or {})
 
 
-def serve_responder(sc: Scenario, role: str, net: NetConfig, opts: Options) -> int:
-    """Run the observer or the controller until the plant ends the run or disappears."""
+def serve_responder(sc: Scenario, role: str, net: NetConfig, opts: Options,
+                    monitored: bool = False) -> int:
+    """Run the observer or the controller until the plant ends the run or disappears.
+
+    Monitored, it joins only once it sees the monitor's token, which the monitor declares after
+    its subscription: the plant starts when it sees our token, and our first answer must reach
+    the monitor too (the plant's own messages travel behind the token it saw)."""
     pin(opts.pin_cpu)
     stop = Stop()
     n = sc.n_joints
@@ -126,6 +131,8 @@ def serve_responder(sc: Scenario, role: str, net: NetConfig, opts: Options) -> i
         _attach(fabric, node, keys, opts)
         fabric.watch_end()
         fabric.serve_stats()
+        if monitored:
+            fabric.wait_alive({MONITOR}, opts.startup_timeout_s, lambda _item: None)
         fabric.announce(opts.startup_timeout_s)
         log.info("%s live on %s", role, keys.root)
         code = 0

@@ -6,6 +6,7 @@ rerun-sdk is part of the test extra: without it this module fails to import, it 
 from __future__ import annotations
 
 import json
+import time
 from collections import defaultdict
 
 import numpy as np
@@ -140,3 +141,28 @@ def test_the_monitors_own_counts_equal_the_nodes_counters(recorded):
 def test_listening_changes_nothing(recorded):
     _, trace, _, _ = recorded
     assert_bitwise_equal(run_memory(config.load(None, ["run.duration_s=2"])).trace, trace)
+
+
+@pytest.mark.parametrize("role", ["observer", "controller"])
+def test_a_monitored_peer_joins_only_once_the_monitor_is_there(tmp_path, router, procs, role):
+    """The plant starts on its peers' tokens, so a peer that announced itself before it knew of
+    the monitor's subscription could send its first message past the monitor (the first
+    estimate went missing in about one monitored run in eight)."""
+    from etc_cosim.wire.keys import Keys
+    from etc_cosim.wire.transport import NetConfig, open_session, token_present
+
+    keys = Keys(f"waits-{role}", 2)
+    run = ["--run-id", f"waits-{role}", "--mode", "client"]
+    net = NetConfig("client", (), (router.endpoint,))
+    with open_session(net) as session:
+        # a subscriber to everything, as the plant and the monitor are together: the peer's
+        # publishers are matched, so only the monitor's token is missing for it to join
+        session.declare_subscriber(f"{keys.root}/**", lambda _s: None)
+        procs.role(role, router, *run, "--monitor")
+        peer = keys.alive(role, "*")
+        time.sleep(3.0)                               # long enough to have announced itself
+        assert not token_present(net, peer, 1.0), f"the {role} joined before the monitor came"
+        procs.role("monitor", router, *run, "--rerun-save", str(tmp_path / "m.rrd"))
+        deadline = time.monotonic() + 60
+        while not token_present(net, peer, 1.0):
+            assert time.monotonic() < deadline, f"the {role} never joined after the monitor came"
