@@ -80,8 +80,9 @@ def _clock_args(p: argparse.ArgumentParser) -> None:
                    help="realtime: the plant polls for this long before each deadline instead "
                         f"of sleeping (default {DEFAULTS.spin_us:g})")
     p.add_argument("--no-hot-link", action="store_true",
-                   help="lockstep: hand the link heard every sample to the node through a "
-                        "Python callback like the others, not through a channel it reads itself")
+                   help="hand the link a lockstep node hears every sample (and the monitor's "
+                        "subscription) to the node through a Python callback like the others, "
+                        "not through a channel it reads itself")
     p.add_argument("--timeout-s", type=float, default=DEFAULTS.timeout_s,
                    help="lockstep: the longest wait for an answer before the run fails "
                         f"(default {DEFAULTS.timeout_s:g})")

@@ -27,8 +27,8 @@ class Options:
     rt_priority: int = 0               # SCHED_FIFO priority of each role (0: the ordinary policy)
     spin_us: float = 0.0               # realtime: the plant polls instead of sleeping this
                                        # long before each deadline
-    hot_link: bool = True              # lockstep: the link heard every sample skips the Python
-                                       # callback (transport.py)
+    hot_link: bool = True              # the link a lockstep node hears every sample, and the
+                                       # monitor's, skip the Python callback (transport.py)
     # -- the roles -----------------------------------------------------------------------
     resend_s: float = 0.2              # lockstep: silence after which the plant publishes again
                                        # what is unanswered (a message may die with a router)

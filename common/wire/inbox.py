@@ -34,6 +34,10 @@ class Inbox(Generic[T]):
             with contextlib.suppress(RuntimeError):   # another producer rang it just before
                 self._bell.release()
 
+    def poll(self) -> T | None:
+        """The next item if there is one, at once."""
+        return self._items.popleft() if self._items else None
+
     def get(self, timeout_s: float | None) -> T | None:
         items, bell = self._items, self._bell
         deadline = None if timeout_s is None else time.monotonic() + timeout_s
@@ -45,4 +49,4 @@ class Inbox(Generic[T]):
                 continue
             left = deadline - time.monotonic()
             if left <= 0 or not bell.acquire(timeout=left):
-                return items.popleft() if items else None
+                return self.poll()

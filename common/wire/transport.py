@@ -256,7 +256,7 @@ class Fabric:
             return self.inbox.get(timeout_s)
         deadline = None if timeout_s is None else time.monotonic() + timeout_s
         while True:
-            item = self.inbox.get(0.0)
+            item = self.inbox.poll()
             if item is not None:
                 return item
             s = hot.try_recv()

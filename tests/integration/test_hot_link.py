@@ -10,14 +10,13 @@ import time
 import zenoh
 
 from etc_cosim.wire.keys import Keys
-from etc_cosim.wire.transport import DATA, WAKE, Fabric, NetConfig, open_session
+from etc_cosim.wire.transport import DATA, HEARTBEAT_S, WAKE, Fabric, NetConfig, open_session
 
 KEYS = Keys("hot", 2)
 
 
-def _plant_fabric(session: zenoh.Session, heartbeat_s: float | None = None) -> Fabric:
-    fabric = (Fabric(session, KEYS, "plant") if heartbeat_s is None
-              else Fabric(session, KEYS, "plant", heartbeat_s=heartbeat_s))
+def _plant_fabric(session: zenoh.Session, heartbeat_s: float = HEARTBEAT_S) -> Fabric:
+    fabric = Fabric(session, KEYS, "plant", heartbeat_s=heartbeat_s)
     fabric.subscribe([KEYS.estimate, KEYS.subscription("command")], hot=KEYS.estimate)
     return fabric
 
