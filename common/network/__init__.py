@@ -45,7 +45,7 @@ MODELS: dict[str, tuple[type[Common], type[Network]]] = {
 __all__ = ["MODELS", "PS", "CanNetwork", "CanParams", "Common", "Delivery", "Drop",
            "EthernetNetwork", "EthernetParams", "Flow", "IdealNetwork", "IdealParams",
            "Network", "ParamError", "TdmaNetwork", "TdmaParams", "build", "make_params",
-           "seconds", "to_ps"]
+           "seconds", "settings", "to_ps"]
 
 
 def settings(model: str) -> tuple[str, ...]:
