@@ -86,5 +86,5 @@ def build(params: Common, flows: list[Flow] | tuple[Flow, ...],
     priorities per flow, lowest first, instead of params.priority)."""
     for _name, (cls, model) in MODELS.items():
         if type(params) is cls:
-            return model(params, flows, identifiers)   # type: ignore[call-arg,arg-type]
+            return model(params, flows, identifiers)
     raise ParamError("params", type(params).__name__, "not a network parameter record")

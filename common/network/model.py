@@ -234,15 +234,15 @@ class Network:
         payload: the message's bytes (needed for CAN's exact stuffing) or just its length.
         data: anything, handed back in the message's Delivery or Drop.
         """
-        i = flow if is_int(flow) else self.flow_index(flow)   # type: ignore[arg-type]
-        if not 0 <= i < len(self.flows):
+        i = self.flow_index(flow) if isinstance(flow, Flow) else flow
+        if not is_int(i) or not 0 <= i < len(self.flows):
             raise ParamError("flow", flow, f"no flow with this index ({len(self.flows)} flows)")
         if not is_int(t):
             raise ParamError("t", t, "expected integer picoseconds (network.to_ps(seconds))")
         if t < self._horizon:
             raise ParamError("t", t, f"before the time already reached ({self._horizon} ps): "
                              "every message must be submitted before its outcome is asked for")
-        if is_int(payload):
+        if isinstance(payload, int):
             check(payload >= 0, "payload", payload, "a length must be >= 0")
         else:
             check(isinstance(payload, bytes | bytearray | memoryview), "payload",

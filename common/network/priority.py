@@ -26,27 +26,25 @@ def ranking(flows: Sequence[Any], rule: str, link_order: Sequence[str] = (),
         ids = []
         for f in flows:
             v = identifiers.get(f)
-            if not is_int(v) or v < 0:
+            if v is None or not is_int(v) or v < 0:
                 raise ParamError("identifiers", v, f"flow {f.name} needs an integer id >= 0")
             ids.append(v)
         if len(set(ids)) != len(ids):
             raise ParamError("identifiers", sorted(ids), "two flows share an identifier")
-        return sorted(range(len(flows)), key=ids.__getitem__)
+        return sorted(range(len(flows)), key=lambda i: ids[i])
 
     def link_rank(link: str) -> tuple[int, str]:
         return (link_order.index(link), "") if link in link_order else (len(link_order), link)
 
-    def arm_key(f: Any) -> tuple:
-        return (f.arm, link_rank(f.link), f.joint)
-
-    if rule == "arm":
-        key = arm_key
-    elif rule == "link":
-        def key(f: Any) -> tuple:
-            return (link_rank(f.link), f.arm, f.joint)
-    elif rule == "rate_monotonic":
-        def key(f: Any) -> tuple:
-            return (f.period_s is None, f.period_s or 0.0, *arm_key(f))
-    else:
+    if rule not in RULES:
         raise ParamError("priority", rule, f"expected one of {', '.join(map(repr, RULES))}")
+
+    def key(f: Any) -> tuple:
+        by_arm = (f.arm, link_rank(f.link), f.joint)
+        if rule == "link":
+            return (link_rank(f.link), f.arm, f.joint)
+        if rule == "rate_monotonic":
+            return (f.period_s is None, f.period_s or 0.0, *by_arm)
+        return by_arm
+
     return sorted(range(len(flows)), key=lambda i: key(flows[i]))

@@ -120,4 +120,6 @@ class NewestQueue(PriorityQueue):
 
 
 def make_queue(policy: str, depth: int) -> FifoQueue | PriorityQueue:
-    return {"fifo": FifoQueue, "priority": PriorityQueue, "newest": NewestQueue}[policy](depth)
+    if policy == "fifo":
+        return FifoQueue(depth)
+    return NewestQueue(depth) if policy == "newest" else PriorityQueue(depth)

@@ -52,7 +52,7 @@ class Response:
     q: int
 
     def meets(self, deadline: int) -> bool:
-        return self.R is not None and self.R <= deadline
+        return self.R is not None and deadline >= self.R
 
 
 def _ceil(a: int, b: int) -> int:
@@ -91,6 +91,6 @@ def _one(m: Stream, streams: list[Stream], tau: int) -> Response:
                 break
             w = nxt
         R = m.J + w - q * m.T + m.C
-        if R > worst:
+        if worst < R:
             worst, at = R, q
     return Response(worst, B, t, Q, at)

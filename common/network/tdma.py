@@ -17,8 +17,8 @@ from bisect import bisect_right
 from dataclasses import dataclass
 from fractions import Fraction
 
-from etc_cosim.network.frames import chunks
 from etc_cosim.network.errors import ParamError, check, check_int, is_number
+from etc_cosim.network.frames import chunks
 from etc_cosim.network.model import (
     ADMIT,
     PS,

@@ -65,6 +65,11 @@ PLANTED = [  # (file, line added, a word the violation must name)
     ("plant/node.py", "from etc_cosim.core.pinocchio_arm import PinocchioArm", "pinocchio_arm"),
     ("common/outputs/monitor.py", "import etc_cosim.core.pinocchio_arm", "pinocchio_arm"),
     ("common/core/pinocchio_arm.py", "import zenoh", "zenoh"),
+    # the network models: virtual time only, no clock, no I/O, no wire
+    ("common/network/can.py", "import time", "time"),
+    ("common/network/queues.py", "import msgpack", "msgpack"),
+    ("common/network/tdma.py", "from etc_cosim.wire import memory", "etc_cosim.wire.memory"),
+    ("common/network/rta.py", "from etc_cosim import config", "etc_cosim.config"),
 ]
 
 

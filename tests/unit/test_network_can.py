@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from etc_cosim import network as net
-from etc_cosim.network import frames as F
+from etc_cosim.network import frames as fr
 
 US = 10**6            # picoseconds in a microsecond
 C8 = 135 * US         # an 8-byte frame at 1 Mbit/s, worst-case stuffing
@@ -137,8 +137,8 @@ def test_exact_stuffing_times_the_frame_by_its_bits():
     b.submit(0, flows[0], bytes(8))
     b.submit(10**9, flows[0], b"\x55" * 8)
     got = b.deliveries_until(10**12)
-    assert got[0].transmission == F.can_frame_bits(0, bytes(8)) * US
-    assert got[1].transmission == F.can_frame_bits(0, b"\x55" * 8) * US
+    assert got[0].transmission == fr.can_frame_bits(0, bytes(8)) * US
+    assert got[1].transmission == fr.can_frame_bits(0, b"\x55" * 8) * US
     assert got[0].transmission > got[1].transmission
     with pytest.raises(net.ParamError, match="payload = 8"):
         b.submit(2 * 10**12, flows[0], 8)

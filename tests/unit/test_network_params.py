@@ -29,7 +29,7 @@ def test_a_bit_rate_must_be_positive(model, value, message):
 def test_a_queue_depth_must_be_at_least_one(model):
     with pytest.raises(net.ParamError, match="queue_depth = 0: must be >= 1"):
         net.make_params(model, {"queue_depth": 0})
-    with pytest.raises(net.ParamError, match="queue_depth = 2.5: expected an integer"):
+    with pytest.raises(net.ParamError, match=r"queue_depth = 2\.5: expected an integer"):
         net.make_params(model, {"queue_depth": 2.5})
 
 

@@ -141,7 +141,7 @@ def test_an_overloaded_bus_has_no_bound():
 
 
 def test_bad_streams_are_refused():
-    with pytest.raises(net.ParamError, match="stream.T = 0"):
+    with pytest.raises(net.ParamError, match=r"stream\.T = 0"):
         rta.Stream(1, 10, 0)
     with pytest.raises(net.ParamError, match="two streams share an identifier"):
         rta.response_times([rta.Stream(1, 10, 100), rta.Stream(1, 10, 100)], 1)
