@@ -13,12 +13,9 @@ bits in L bits. Totals: 47 + 8n unstuffed and 55 + 10n at worst (11-bit); 67 + 8
 
 from __future__ import annotations
 
-import re
-
 CAN_TAIL = 13                      # CRC delimiter, ACK slot + delimiter, EOF 7, intermission 3
 CAN_DATA_MAX = 8
 CRC15_POLY = 0x4599                # x^15 + x^14 + x^10 + x^8 + x^7 + x^4 + x^3 + 1
-_RUNS = re.compile(r"0+|1+")
 
 
 def can_header(ident: int, id_bits: int, dlc: int) -> tuple[int, int]:
@@ -41,6 +38,7 @@ def _crc_bits(crc: int, value: int, nbits: int) -> int:
 
 
 _CRC_TABLE = tuple(_crc_bits(0, b, 8) for b in range(256))
+_HEAD_CRC: dict[int, int] = {}       # the CRC state after a header, by (header, length)
 
 
 def crc15(value: int, nbits: int, data: bytes = b"") -> int:
@@ -59,7 +57,12 @@ def can_stuffable(ident: int, data: bytes, id_bits: int = 11) -> tuple[int, int]
         raise ValueError(f"data = {n} bytes: a classical CAN frame carries at most 8")
     head, hbits = can_header(ident, id_bits, n)
     body = (head << 8 * n) | int.from_bytes(data, "big")
-    crc = crc15(head, hbits, bytes(data))
+    crc = _HEAD_CRC.get(head + (hbits << 40))
+    if crc is None:
+        crc = _HEAD_CRC[head + (hbits << 40)] = crc15(head, hbits)
+    table = _CRC_TABLE
+    for byte in data:
+        crc = ((crc << 8) & 0x7FFF) ^ table[((crc >> 7) ^ byte) & 0xFF]
     return (body << 15) | crc, hbits + 8 * n + 15
 
 
@@ -82,17 +85,48 @@ def stuff(bits: str) -> str:
     return "".join(out)
 
 
-def stuff_count(value: int, nbits: int) -> int:
-    """How many stuff bits `stuff` inserts, from the runs of equal bits.
+def _stuff_step(state: int, bit: int) -> tuple[int, int]:
+    """One bit through the stuffer: state last * 4 + (run - 1), or 8 before the first bit."""
+    if state == 8:
+        return 0, bit * 4
+    last, run = divmod(state, 4)
+    if bit != last:
+        return 0, bit * 4
+    if run == 3:                       # the fifth equal bit: a stuff bit of the other value
+        return 1, (1 - bit) * 4
+    return 0, state + 1
 
-    A run of r bits that starts right after a stuff bit of its own value (c = 1) gets
-    floor((r + c) / 5) stuff bits; if the last falls at the run's end, it starts the next run.
-    """
-    n = c = 0
-    for run in _RUNS.findall(format(value, f"0{nbits}b")):
-        k, m = divmod(len(run) + c, 5)
-        n += k
-        c = 1 if k and not m else 0
+
+def _stuff_tables() -> tuple[tuple[int, ...], tuple[int, ...]]:
+    bit, byte = [], []
+    for state in range(9):
+        bit += [n * 16 + s for n, s in (_stuff_step(state, b) for b in (0, 1))]
+        for value in range(256):
+            s, n = state, 0
+            for i in range(7, -1, -1):
+                k, s = _stuff_step(s, (value >> i) & 1)
+                n += k
+            byte.append(n * 16 + s)
+    return tuple(bit), tuple(byte)
+
+
+_STUFF_BIT, _STUFF_BYTE = _stuff_tables()
+
+
+def stuff_count(value: int, nbits: int) -> int:
+    """How many stuff bits `stuff` inserts into these bits: a byte at a time through a table
+    of the stuffer's state (the last bit and its run, the stuff bits counted in)."""
+    lead = nbits % 8
+    n, s = 0, 8
+    for i in range(nbits - 1, nbits - 1 - lead, -1):
+        x = _STUFF_BIT[2 * s + ((value >> i) & 1)]
+        n += x >> 4
+        s = x & 15
+    rest = nbits - lead
+    for byte in (value & ((1 << rest) - 1)).to_bytes(rest // 8, "big"):
+        x = _STUFF_BYTE[256 * s + byte]
+        n += x >> 4
+        s = x & 15
     return n
 
 

@@ -212,6 +212,7 @@ class Network:
         for r, i in enumerate(order):
             self.rank[i] = r
         self._index = {f: i for i, f in enumerate(self.flows)}
+        self._by_id = {id(f): i for i, f in enumerate(self.flows)}
         self._seq = [0] * len(self.flows)
         self._events: list[tuple] = []
         self._out: list[tuple[int, int, int, Delivery]] = []
@@ -231,27 +232,37 @@ class Network:
     def submit(self, t: int, flow: Flow | int, payload: bytes | int, data: Any = None) -> int:
         """Queue a message of `flow` at its sender at t (picoseconds); its sequence number.
 
-        payload: the message's bytes (needed for CAN's exact stuffing) or just its length.
-        data: anything, handed back in the message's Delivery or Drop.
+        flow: one of the declared flows (or an equal one), or its index. payload: the
+        message's bytes (needed for CAN's exact stuffing) or just its length. data: anything,
+        handed back in the message's Delivery or Drop.
         """
-        i = self.flow_index(flow) if isinstance(flow, Flow) else flow
-        if not is_int(i) or not 0 <= i < len(self.flows):
-            raise ParamError("flow", flow, f"no flow with this index ({len(self.flows)} flows)")
-        if not is_int(t):
-            raise ParamError("t", t, "expected integer picoseconds (network.to_ps(seconds))")
-        if t < self._horizon:
-            raise ParamError("t", t, f"before the time already reached ({self._horizon} ps): "
-                             "every message must be submitted before its outcome is asked for")
-        if isinstance(payload, int):
-            check(payload >= 0, "payload", payload, "a length must be >= 0")
-        else:
-            check(isinstance(payload, bytes | bytearray | memoryview), "payload",
-                  type(payload).__name__, "expected bytes or a length")
+        i = self._by_id.get(id(flow))       # the declared objects themselves: no hashing
+        if i is None:
+            i = self._flow_arg(flow)
+        if type(t) is not int or t < self._horizon:
+            self._bad_time(t)
+        if type(payload) is int:
+            if payload < 0:
+                raise ParamError("payload", payload, "a length must be >= 0")
+        elif not isinstance(payload, bytes | bytearray | memoryview):
+            raise ParamError("payload", type(payload).__name__, "expected bytes or a length")
         seq = self._seq[i]
         self._submit(Msg(i, self.rank[i], seq, t, data), payload)
         self._seq[i] = seq + 1
         self.counts["submitted"] += 1
         return seq
+
+    def _flow_arg(self, flow: Flow | int) -> int:
+        i = self.flow_index(flow) if isinstance(flow, Flow) else flow
+        if not is_int(i) or not 0 <= i < len(self.flows):
+            raise ParamError("flow", flow, f"no flow with this index ({len(self.flows)} flows)")
+        return i
+
+    def _bad_time(self, t: Any) -> None:
+        if not is_int(t):
+            raise ParamError("t", t, "expected integer picoseconds (network.to_ps(seconds))")
+        raise ParamError("t", t, f"before the time already reached ({self._horizon} ps): "
+                         "every message must be submitted before its outcome is asked for")
 
     def deliveries_until(self, t: int) -> list[Delivery]:
         """Every delivery at or before t not yet returned, in (time, rank, seq) order.
