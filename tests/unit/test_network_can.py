@@ -165,3 +165,10 @@ def test_utilisation_over_a_window():
     assert b.utilisation(0, 4000 * US) == {"bus": pytest.approx(0.135)}
     assert b.utilisation(0, 1000 * US) == {"bus": pytest.approx(0.135)}
     assert b.utilisation(100 * US, 200 * US) == {"bus": pytest.approx(0.35)}
+    b, flows = bus(2)
+    b.submit(0, flows[0], 8)
+    b.submit(0, flows[1], 8)                      # back to back: one busy interval
+    b.submit(1000 * US, flows[0], 8)
+    b.deliveries_until(10**13)
+    assert b.utilisation(0, 2000 * US) == {"bus": pytest.approx(3 * 0.135 / 2)}
+    assert b.utilisation(200 * US, 1100 * US) == {"bus": pytest.approx((70 + 100) / 900)}

@@ -70,6 +70,13 @@ def test_a_message_with_a_dropped_fragment_is_never_delivered():
         (1, 2 * tx, "overflow", "switch:sink")]
     assert [(d.flow.arm, d.t) for d in e.deliveries_until(10**12)] == [(0, 2 * tx + MIN)]
     assert e.utilisation(0, 3 * tx)["up:b"] == pytest.approx(2 / 3)   # both still crossed
+    # the first fragment lost, the last one through: still not delivered
+    e = eth(flows, port_depth=1)
+    e.submit(0, flows[0], 1500)        # at the switch with b's first fragment, ahead of it
+    e.submit(0, flows[1], 3000)
+    assert [(d.flow.arm, d.t) for d in e.drops_until(10**12)] == [(1, tx)]
+    assert [(d.flow.arm, d.t) for d in e.deliveries_until(10**12)] == [(0, 2 * tx)]
+    assert e.utilisation(tx, 3 * tx)["down:sink"] == pytest.approx(1.0)
 
 
 def test_full_duplex_directions_do_not_interfere():

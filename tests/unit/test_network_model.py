@@ -144,18 +144,23 @@ def test_a_submission_before_the_time_reached_is_refused():
 
 
 def test_a_caller_can_answer_each_delivery_at_its_time():
-    """Ping-pong over a CAN bus: each answer is submitted when its question arrives."""
+    """Ping-pong over a CAN bus: each answer is submitted when its question arrives, and takes
+    part in the arbitration of that instant against a lower-priority frame waiting since 1 ps."""
     ping, pong = net.Flow("a", "b", "ping", arm=0), net.Flow("b", "a", "pong", arm=0)
-    b = net.build(net.CanParams(), [ping, pong])
+    noise = net.Flow("c", "d", "noise", arm=1)
+    b = net.build(net.CanParams(), [ping, pong, noise])
     b.submit(0, ping, 8)
+    b.submit(1, noise, 8)
     seen = []
     while (t := b.next_delivery(10 * H)) is not None:
         for d in b.deliveries_until(t):
             seen.append((d.flow.link, d.t))
-            if len(seen) < 4:
+            if d.flow is not noise and len(seen) < 4:
                 b.submit(d.t, pong if d.flow is ping else ping, 8)
     c = 135 * 10**6
-    assert seen == [("ping", c), ("pong", 2 * c), ("ping", 3 * c), ("pong", 4 * c)]
+    # every answer wins the instant it is submitted at; the noise goes last
+    assert seen == [("ping", c), ("pong", 2 * c), ("ping", 3 * c), ("pong", 4 * c),
+                    ("noise", 5 * c)]
 
 
 def test_seconds_and_picoseconds():

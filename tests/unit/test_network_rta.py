@@ -52,42 +52,50 @@ def _random_set(rng, n, rate, umax=0.9):
             return sizes, periods, C
 
 
-def _critical_instant(sizes, periods, C, m, rate):
-    """m's critical instant: the longest lower-priority frame starts at 0 on an idle bus, m and
-    every higher-priority frame are released right after it (1 ps, the time resolution) and
-    then strictly periodically. Returns (m's worst measured response, the analysis)."""
+def _critical_instant(sizes, periods, C, m, rate, J=None):
+    """m's critical instant: the longest lower-priority frame starts at 0 on an idle bus; m
+    and every higher-priority frame are released right after it (1 ps, the time resolution),
+    each at the end of its jitter, then again as early as it may (T - J later) and strictly
+    periodically. Returns (m's worst response from its nominal release, the analysis)."""
     n = len(sizes)
+    J = J or [0] * n
     b, flows = _bus(n, bit_rate=rate)
-    res = rta.response_times([rta.Stream(b.ident[i], C[i], periods[i]) for i in range(n)],
-                             b.tau_bit)[m]
+    res = rta.response_times([rta.Stream(b.ident[i], C[i], periods[i], J[i])
+                              for i in range(n)], b.tau_bit)[m]
     lower = [i for i in range(n) if b.ident[i] > b.ident[m]]
-    start = 0
+    s = 0
     if lower:
         blocker = max(lower, key=lambda i: (C[i], -i))
         assert C[blocker] == res.B
         b.submit(0, flows[blocker], sizes[blocker])
-        start = 1
+        s = 1
+    nominal = {}
     for i in range(n):
         if b.ident[i] <= b.ident[m]:
-            for t in range(start, start + res.busy + 1, periods[i]):
-                b.submit(t, flows[i], sizes[i])
-    worst = max(d.latency for d in b.deliveries_until(10**15) if d.flow is flows[m])
+            nominal[i, b.submit(s, flows[i], sizes[i])] = s - J[i]
+            for t in range(s + periods[i] - J[i], s + res.busy + 1, periods[i]):
+                nominal[i, b.submit(t, flows[i], sizes[i])] = t
+    worst = max(d.t - nominal[m, d.seq] for d in b.deliveries_until(10**15)
+                if d.flow is flows[m])
     return worst, res
 
 
 @pytest.mark.parametrize("rate", [125e3, 500e3, 1e6])
 def test_the_critical_instant_reaches_the_bound(rate):
     """Exactly R for a frame nothing blocks; R - 1 ps for the others: the analysis counts the
-    whole blocking frame, the bus counts it from the release 1 ps after its start."""
+    whole blocking frame, the bus counts it from the release 1 ps after its start. With and
+    without release jitter."""
     rng = random.Random(int(rate))
     cases = 0
     for _ in range(25):
         sizes, periods, C = _random_set(rng, rng.randrange(2, 9), rate)
+        J = [rng.choice((0, rng.randrange(T // 3))) for T in periods]
         for m in range(len(sizes)):
-            worst, res = _critical_instant(sizes, periods, C, m, rate)
-            assert worst == res.R - (1 if res.B else 0), (sizes, periods, m)
-            cases += 1
-    assert cases > 100
+            for jitter in (None, J):
+                worst, res = _critical_instant(sizes, periods, C, m, rate, jitter)
+                assert worst == res.R - (1 if res.B else 0), (sizes, periods, jitter, m)
+                cases += 1
+    assert cases > 200
 
 
 def test_a_release_inside_the_bit_after_a_start_makes_the_bound_pessimistic():
