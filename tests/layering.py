@@ -63,7 +63,7 @@ EXTERNAL: dict[str, set[str] | None] = {
     "protocol": _PURE,
     "nodes": _PURE,
     # pure: virtual time only, no clock, no I/O
-    "network": _PURE | {"heapq", "bisect", "fractions", "re"},
+    "network": _PURE | {"heapq", "bisect", "fractions", "hashlib"},
     "wire": None,
     "security": None,
     "outputs": None,

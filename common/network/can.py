@@ -8,6 +8,11 @@ come before its start). The bus is busy for the whole frame, stuffing and the 3 
 intermission included; a message is delivered when its last frame ends (plus propagation_s,
 zero by default: CAN's bit timing already absorbs the bus's propagation delay).
 
+A frame hit by a bit error (`loss`) holds the bus for its whole length and 31 bits of error
+frame and recovery, then takes part in the next arbitration again (CAN's automatic
+retransmission; no error counters, no bus-off): counted as "retransmitted", never dropped, and
+the failed attempts count in the message's transmission time.
+
 Messages longer than 8 bytes go as several frames of the flow's identifier, 8 bytes each and
 the rest in the last; frames of one message keep their order.
 """
@@ -23,6 +28,7 @@ from etc_cosim.network.model import ADMIT, START, Busy, Flow, Network, Queued, R
 from etc_cosim.network.queues import Msg, make_queue
 
 STUFFING = ("exact", "worst")
+ERROR_BITS = 31   # an error frame and the recovery after it, at most (Tindell, Burns, Wellings)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -62,6 +68,7 @@ class CanNetwork(Network):
                                  f"{params.id_base})")
         self.rate = Rate(params.bit_rate)
         self.tau_bit = self.rate.ps(1)
+        self._error = self.rate.ps(ERROR_BITS)
         self.nodes = self._nodes("src")
         node_no = {n: k for k, n in enumerate(self.nodes)}
         self._node = [node_no[f.src] for f in self.flows]
@@ -136,6 +143,19 @@ class CanNetwork(Network):
         else:
             return                   # nothing on offer: the bus goes idle
         heappop(cand)
+        if self._loss and self._corrupted(msg, msg.next, 0, msg.tries):
+            # a bit error: the frame, the error frame and the recovery hold the bus, then the
+            # frame takes part in the next arbitration again
+            msg.tries += 1
+            self.counts["retransmitted"] += 1
+            busy = msg.frames[msg.next] + self._error
+            msg.tx += busy
+            self.bus.add(t, t + busy)
+            self._free = t + busy
+            self._offer(node)
+            self._scheduled = True
+            self._at(t + busy, START, 0, 0, 0, 0, self._start, None)
+            return
         msg, k = queues[node].take()
         end = t + msg.frames[k]
         self.bus.add(t, end)

@@ -4,11 +4,12 @@ A node's queue feeds its uplink (the queue's policy picks the next frame); a fra
 switch once its last bit has (transmission + the link's propagation), waits switch_latency_s,
 and joins the FIFO of the destination's output port, which holds at most port_depth frames
 besides the one being sent: a frame that finds it full is dropped ("overflow" at
-"switch:<node>") and so is its message (its other frames still take their links). Both
-directions of a link are independent. A frame is on the wire for 38 + max(payload, 46) bytes
-(preamble and SFD, header, FCS, the inter-frame gap, padding); a message longer than
-mtu - header_bytes goes as several frames, each with header_bytes of protocol headers
-(e.g. 28 for IPv4 and UDP) inside its payload.
+"switch:<node>") and so is its message (its other frames still take their links). A frame hit
+by a bit error (`loss`, per link) is discarded where it arrives and its message lost ("loss" at
+the link). Both directions of a link are independent. A frame is on the wire for
+38 + max(payload, 46) bytes (preamble and SFD, header, FCS, the inter-frame gap, padding); a
+message longer than mtu - header_bytes goes as several frames, each with header_bytes of
+protocol headers (e.g. 28 for IPv4 and UDP) inside its payload.
 """
 
 from __future__ import annotations
@@ -127,11 +128,19 @@ class EthernetNetwork(Network):
         end = t + msg.frames[k]
         link.busy.add(t, end)
         link.free = end
-        self._at(end + link.prop + self._sw, ADMIT, 1, msg.rank, msg.seq, k, self._arrive,
-                 (msg, k))
+        if self._loss and self._corrupted(msg, k, 0):
+            self._lose(end, msg, link.name)      # the switch discards a bad FCS
+        else:
+            self._at(end + link.prop + self._sw, ADMIT, 1, msg.rank, msg.seq, k, self._arrive,
+                     (msg, k))
         if len(link.q):
             link.scheduled = True
             self._at(end, START, 0, link.no, 0, 0, self._send_up, link)
+
+    def _lose(self, t: int, msg: Msg, where: str) -> None:
+        if not msg.lost:
+            msg.lost = True
+            self._drop(t, msg, "loss", where)
 
     def _arrive(self, t: int, item: tuple[Msg, int]) -> None:
         msg = item[0]
@@ -155,6 +164,8 @@ class EthernetNetwork(Network):
         end = t + tx
         port.busy.add(t, end)
         port.free = end
+        if self._loss and self._corrupted(msg, k, 1):
+            self._lose(end, msg, port.name)
         if k + 1 == len(msg.frames) and not msg.lost:
             up = self._up[msg.flow]
             self._deliver(msg, end + port.prop, msg.tx + tx, up.prop + self._sw + port.prop)

@@ -20,6 +20,7 @@ import math
 from bisect import bisect_right
 from dataclasses import dataclass
 from fractions import Fraction
+from hashlib import blake2b
 from heapq import heappop, heappush
 from typing import Any, ClassVar, NamedTuple
 
@@ -78,13 +79,17 @@ class Queued(Common):
     queue_depth: messages a node's queue holds that have a frame not yet started (the frame
     on the wire has left it). queue_policy: "fifo"; "priority" (by the flow's rank, a CAN
     controller's mailboxes); "newest" (priority order, and a message not yet started is
-    superseded by a newer one of its flow, as a CAN mailbox is overwritten).
+    superseded by a newer one of its flow, as a CAN mailbox is overwritten). loss: the
+    probability that a frame is hit by a bit error on a link (a draw keyed by seed, the flow,
+    the message and the frame): CAN sends it again, Ethernet and TDMA lose the message.
     """
 
     bit_rate: float = 1e6
     queue_depth: int = 16
     queue_policy: str = "fifo"
     propagation_s: float = 0.0
+    loss: float = 0.0
+    seed: int = 0
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -93,6 +98,9 @@ class Queued(Common):
         check(self.queue_policy in POLICIES, "queue_policy", self.queue_policy,
               f"expected one of {', '.join(map(repr, POLICIES))}")
         check_seconds("propagation_s", self.propagation_s)
+        check(is_number(self.loss) and 0 <= self.loss < 1, "loss", self.loss,
+              "a probability in [0, 1)")
+        check(is_int(self.seed), "seed", self.seed, "expected an integer")
 
 
 @dataclass(frozen=True)
@@ -219,7 +227,10 @@ class Network:
         self._drops: list[tuple[int, int, int, Drop]] = []
         self._horizon = 0
         self.media: dict[str, Busy] = {}
-        self.counts = {"submitted": 0, "delivered": 0, "overflow": 0, "superseded": 0}
+        self._loss: float = getattr(params, "loss", 0.0)
+        self._seed: int = getattr(params, "seed", 0)
+        self.counts = {"submitted": 0, "delivered": 0, "overflow": 0, "superseded": 0,
+                       "loss": 0, "retransmitted": 0}
 
     # -- the interface -------------------------------------------------------------------
 
@@ -326,6 +337,15 @@ class Network:
         d = Delivery(self.flows[msg.flow], msg.seq, msg.t, t,
                      t - msg.t - transmission - propagation, transmission, propagation, msg.data)
         heappush(self._out, (t, msg.rank, msg.seq, d))
+
+    def _corrupted(self, msg: Msg, frame: int, hop: int, attempt: int = 0) -> bool:
+        """Whether this frame is hit by a bit error on this hop: a draw keyed by the seed, the
+        flow's name, the message and the frame, never by the order of events."""
+        if not self._loss:
+            return False
+        key = f"{self._seed}/{self.flows[msg.flow].name}/{msg.seq}/{frame}/{hop}/{attempt}"
+        u = int.from_bytes(blake2b(key.encode(), digest_size=8).digest(), "little") / 2.0**64
+        return u < self._loss
 
     def _drop(self, t: int, msg: Msg, reason: str, where: str) -> None:
         self.counts[reason] += 1

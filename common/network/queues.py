@@ -23,7 +23,8 @@ POLICIES = ("fifo", "priority", "newest")
 class Msg:
     """One message in flight. frames: the transmission time of each of its frames (ps)."""
 
-    __slots__ = ("data", "dead", "flow", "frames", "lost", "next", "rank", "seq", "t", "tx")
+    __slots__ = ("data", "dead", "flow", "frames", "lost", "next", "rank", "seq", "t", "tries",
+                 "tx")
 
     def __init__(self, flow: int, rank: int, seq: int, t: int, data: Any):
         self.flow, self.rank, self.seq, self.t, self.data = flow, rank, seq, t, data
@@ -31,7 +32,8 @@ class Msg:
         self.tx = 0              # sum of frames
         self.next = 0            # the next frame to start
         self.dead = False        # removed from its queue unsent (superseded)
-        self.lost = False        # dropped on the way (a switch port overflowed)
+        self.lost = False        # dropped on the way (a switch port overflowed, a bit error)
+        self.tries = 0           # failed attempts (CAN sends a corrupted frame again)
 
 
 class FifoQueue:

@@ -5,9 +5,10 @@ guard_s is left empty. In its slot a node sends frames back to back from its que
 next one still ends before the guard; a frame that no longer fits waits for the node's next
 slot (as does one released while another node's slot runs). A frame is overhead_bytes of
 header and trailer plus at most what an empty slot carries, so a message too long for one
-slot goes as several frames over several slots. No two nodes ever contend: the wait is for the
-slot and behind the node's own queue. schedule names the owner of each slot ("-" for a slot
-nobody owns); empty: one slot per sending node, in the order of their flows' ranks.
+slot goes as several frames over several slots. A frame hit by a bit error (`loss`) uses its
+slot and loses its message ("loss"). No two nodes ever contend: the wait is for the slot and
+behind the node's own queue. schedule names the owner of each slot ("-" for a slot nobody
+owns); empty: one slot per sending node, in the order of their flows' ranks.
 """
 
 from __future__ import annotations
@@ -163,7 +164,10 @@ class TdmaNetwork(Network):
         end = t + msg.frames[k]
         self.bus.add(t, end)
         node.free = end
-        if k + 1 == len(msg.frames):
+        if self._loss and self._corrupted(msg, k, 0) and not msg.lost:
+            msg.lost = True
+            self._drop(end, msg, "loss", node.name)
+        if k + 1 == len(msg.frames) and not msg.lost:
             self._deliver(msg, end + self._prop, msg.tx, self._prop)
         if len(node.q):
             node.scheduled = True

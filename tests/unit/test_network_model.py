@@ -20,6 +20,10 @@ MODELS = {
     "ethernet": net.EthernetParams(bit_rate=2e6, queue_depth=3, port_depth=2,
                                    propagation_s=1e-6),
     "tdma": net.TdmaParams(bit_rate=2e6, slot_s=40e-6, queue_policy="priority", queue_depth=3),
+    # bit errors: draws keyed by flow, message and frame, never by the order of events
+    "can-loss": net.CanParams(bit_rate=250e3, queue_depth=3, loss=0.2, seed=3),
+    "ethernet-loss": net.EthernetParams(bit_rate=2e6, queue_depth=3, port_depth=2, loss=0.1),
+    "tdma-loss": net.TdmaParams(bit_rate=2e6, slot_s=40e-6, queue_depth=3, loss=0.1),
 }
 
 
