@@ -75,7 +75,7 @@ def make_params(model: str, values: Mapping[str, Any] | None = None) -> Common:
             if isinstance(value, Mapping):
                 value = tuple(sorted(value.items()))
             elif isinstance(value, list):
-                value = tuple(value)
+                value = tuple(tuple(v) if isinstance(v, list) else v for v in value)
         kwargs[key] = value
     return cls(**kwargs)
 

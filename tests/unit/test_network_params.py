@@ -99,6 +99,8 @@ def test_plain_values_become_records():
     assert p == net.EthernetParams(link_order=("command", "sample"),
                                    link_propagation_s=(("a", 2e-6), ("b", 1e-6)))
     assert net.make_params("tdma", {"schedule": ["a", "b"]}).schedule == ("a", "b")
+    pairs = net.make_params("ethernet", {"link_propagation_s": [["a", 2e-6]]})
+    assert pairs.link_propagation_s == (("a", 2e-6),)
     assert net.make_params("ideal") == net.IdealParams()
     assert "bit_rate" in net.settings("can") and "model" not in net.settings("can")
     with pytest.raises(dataclasses.FrozenInstanceError):
