@@ -67,6 +67,7 @@ nav:
       - Any arm: robots.md
   - The system:
       - Design: design.md
+      - Shared networks: network.md
       - Choices: choices.md
       - Realtime: realtime.md
       - Security: security.md

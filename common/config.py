@@ -18,6 +18,7 @@ from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
+from etc_cosim import network as net
 from etc_cosim.core.params import Gain, per_joint
 from etc_cosim.registry import REGISTRIES, PluginError
 
@@ -413,6 +414,67 @@ class MonteCarloConfig:
         _check(self.runs >= 1, "montecarlo.runs", self.runs, "must be >= 1")
 
 
+NETWORK_LINKS = ("sample", "command")   # the links that may cross the network model
+CONTROLLER_HOSTS = ("per_arm", "shared")
+FLEET_PHASES = ("drawn", "same")
+
+
+@dataclass(frozen=True)
+class NetworkConfig:
+    """The network the gated links of every arm share (docs/network.md).
+
+    `model` is one of etc_cosim.network's models (ideal, can, ethernet, tdma); every other key
+    of [network] is a setting of that model, checked by its parameter record (`params`).
+    `links` cross the network (the plant and the observer share the robot); `controllers`:
+    each arm's controller on a node of its own ("per_arm") or every arm's on one host
+    ("shared"); `payload_bytes`: the size the model sees of every message (0: its encoded
+    length on the wire).
+    """
+
+    model: str = "ideal"
+    links: tuple[str, ...] = NETWORK_LINKS
+    controllers: str = "per_arm"
+    payload_bytes: int = 0
+    params: net.Common = field(default_factory=net.IdealParams)
+
+    OWN: ClassVar[tuple[str, ...]] = ("model", "links", "controllers", "payload_bytes")
+
+    def __post_init__(self) -> None:
+        _check(self.model in net.MODELS, "network.model", self.model,
+               f"unknown network model, expected one of {', '.join(map(repr, net.MODELS))}")
+        _check(type(self.params) is net.MODELS[self.model][0], "network", self.params,
+               f"expected the settings of the {self.model!r} model")
+        _check(bool(self.links) and len(set(self.links)) == len(self.links)
+               and all(x in NETWORK_LINKS for x in self.links), "network.links", self.links,
+               f"expected some of {', '.join(map(repr, NETWORK_LINKS))}, each once (the "
+               "plant-side bus, measurement and estimate, stays inside the robot)")
+        _check(self.controllers in CONTROLLER_HOSTS, "network.controllers", self.controllers,
+               f"expected one of {', '.join(map(repr, CONTROLLER_HOSTS))}")
+        _check(self.payload_bytes >= 0, "network.payload_bytes", self.payload_bytes,
+               "must be >= 0 (0: the encoded message's length)")
+        _check(not (self.payload_bytes and getattr(self.params, "stuffing", "") == "exact"),
+               "network.stuffing", "exact", "needs the messages' own bytes: "
+               "network.payload_bytes must be 0")
+
+
+@dataclass(frozen=True)
+class FleetConfig:
+    """Many arms on one network, one virtual clock: `arms` copies of the scenario's arm, each
+    with its own plant, observer and controller. Arm 0 runs the scenario as it is; with
+    `phases = "drawn"` every other arm's trajectory and disturbance phases are drawn uniformly
+    in [0, 2 pi) from (`seed`, its index), so that the arms are not synchronised.
+    arms = 0: one arm and, on an ideal network, no network component at all (a plain run)."""
+
+    arms: int = 0
+    phases: str = "drawn"
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        _check(0 <= self.arms <= 4096, "fleet.arms", self.arms, "must be in 0..4096")
+        _check(self.phases in FLEET_PHASES, "fleet.phases", self.phases,
+               f"expected one of {', '.join(map(repr, FLEET_PHASES))}")
+
+
 @dataclass(frozen=True)
 class Scenario:
     run: RunConfig = field(default_factory=RunConfig)
@@ -429,9 +491,19 @@ class Scenario:
     sweep: SweepConfig = field(default_factory=SweepConfig)
     compare: CompareConfig = field(default_factory=CompareConfig)
     montecarlo: MonteCarloConfig = field(default_factory=MonteCarloConfig)
+    network: NetworkConfig = field(default_factory=NetworkConfig)
+    fleet: FleetConfig = field(default_factory=FleetConfig)
 
     def __post_init__(self) -> None:
         n = self.n_joints
+        if self.networked and self.impair.active:
+            link, cfg = next((lk, c) for lk, c in (("sample", self.impair.sample),
+                                                   ("command", self.impair.command)) if c.active)
+            name = next(f.name for f in fields(cfg) if getattr(cfg, f.name) != f.default)
+            raise ConfigError(f"impair.{link}.{name} = {getattr(cfg, name)!r}: seeded "
+                              "impairments act at the receiving end, outside any network "
+                              "model; with network.model or fleet.arms set, use the model's "
+                              "own bit errors (network.loss)")
         _check(n >= 1, "initial.q", self.initial.q, "needs one entry per controlled joint")
         if self.arm.planar or self.arm.joints:   # else initial.q defines n
             _per_joint("initial.q", self.initial.q, n)
@@ -449,6 +521,15 @@ class Scenario:
                     value = getattr(params, f.name)
                     if hints.get(f.name) == Gain and not isinstance(value, float):
                         _per_joint(f"{section}.{kind}.{toml_key(f.name)}", value, n)
+
+    @property
+    def networked(self) -> bool:
+        """Whether the run has a network component: a model other than ideal, or a fleet."""
+        return self.network.model != "ideal" or self.fleet.arms >= 1
+
+    @property
+    def n_arms(self) -> int:
+        return max(1, self.fleet.arms)
 
     @property
     def n_joints(self) -> int:
@@ -481,6 +562,10 @@ def toml_key(name: str) -> str:
 def _as_dict(obj: Any) -> Any:
     if not is_dataclass(obj):
         return obj
+    if isinstance(obj, NetworkConfig):   # the model's settings beside the section's own
+        own = {k: _as_dict(getattr(obj, k)) for k in NetworkConfig.OWN}
+        return {**own, **{toml_key(f.name): getattr(obj.params, f.name)
+                          for f in fields(obj.params)}}
     out: dict[str, Any] = {}
     for f in fields(obj):
         value = getattr(obj, f.name)
@@ -592,7 +677,11 @@ def _default(names: list[str]) -> Any:
     node: Any = Scenario()
     for i, part in enumerate(names):
         by_key = {toml_key(f.name): f.name for f in fields(node)} if is_dataclass(node) else {}
-        if part in by_key and part != "tables":
+        if isinstance(node, NetworkConfig) and part not in NetworkConfig.OWN:
+            node = _as_dict(node).get(part)
+            if node is None:
+                raise ConfigError(f"{'.'.join(names[:i + 1])}: unknown setting")
+        elif part in by_key and part != "tables":
             node = getattr(node, by_key[part])
         elif hasattr(node, "_registry") and part in REGISTRIES[node._registry].names():
             node = node.tables.get(part) or REGISTRIES[node._registry].load(part).Params()
@@ -625,6 +714,8 @@ def _with_entry(current: Any, index: tuple[int, ...], value: Any, name: str) -> 
 def _build(cls: Any, data: Any, prefix: str) -> Any:
     if not isinstance(data, dict):
         raise ConfigError(f"{prefix.rstrip('.') or 'scenario'} = {data!r}: expected a table")
+    if cls is NetworkConfig:
+        return _network(data, prefix)
     plugins = getattr(cls, "_registry", None)
     known = {toml_key(f.name): f.name for f in fields(cls) if f.name != "tables" or not plugins}
     section = prefix.rstrip(".")
@@ -656,6 +747,34 @@ def _build(cls: Any, data: Any, prefix: str) -> Any:
         if getattr(cls, "_relative_names", False):
             raise ConfigError(f"{prefix}{exc}") from None
         raise
+
+
+def _network(data: dict[str, Any], prefix: str) -> NetworkConfig:
+    """[network]: the section's own keys, and the model's settings into its parameter record
+    (a ParamError of the network package becomes a ConfigError naming network.<field>)."""
+    hints = typing.get_type_hints(NetworkConfig)
+    own = {k: _coerce(hints[k], v, f"{prefix}{k}") for k, v in data.items()
+           if k in NetworkConfig.OWN}
+    model = own.get("model", "ideal")
+    if model not in net.MODELS:
+        NetworkConfig(model=model)   # names the field
+    cls = net.MODELS[model][0]
+    model_hints = typing.get_type_hints(cls)
+    values: dict[str, Any] = {}
+    for key, value in data.items():
+        if key in NetworkConfig.OWN:
+            continue
+        name = next((f.name for f in fields(cls) if toml_key(f.name) == key), key)
+        if model_hints.get(name) is float and type(value) is int:
+            value = float(value)     # 125000 and 125e3 are the same bit rate
+        values[name] = value
+    try:
+        params = net.make_params(model, values)
+    except net.ParamError as exc:
+        raise ConfigError(f"{prefix}{exc}") from None
+    except TypeError as exc:
+        raise ConfigError(f"{prefix.rstrip('.')}: {exc}") from None
+    return NetworkConfig(**own, params=params)
 
 
 def _plugin_table(kind: str, name: str, data: dict[str, Any], prefix: str) -> Any:

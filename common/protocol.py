@@ -16,11 +16,14 @@ PLANT, OBSERVER, CONTROLLER, MONITOR = "plant", "observer", "controller", "monit
 ROLES = (PLANT, OBSERVER, CONTROLLER)
 PEERS = (OBSERVER, CONTROLLER)             # the roles the plant waits for
 ROUTER = "router"                          # not a node, but an identity with a certificate
+NETWORK = "network"                        # the network component of a networked run
 
 # The links. Measurement and estimate form the plant-side bus; sample and command are gated.
 MEASUREMENT, ESTIMATE, SAMPLE, COMMAND = "measurement", "estimate", "sample", "command"
 NOCOMMAND = "nocommand"                    # the lockstep's sync channel, per joint
 TRUTH = "truth"                            # ground truth for the monitor, never control traffic
+NETDONE = "netdone"                        # plant -> network: done with sample k (the barrier)
+NETTICK = "nettick"                        # network -> plant: what it delivered through t_k
 LINKS = (MEASUREMENT, ESTIMATE, SAMPLE, COMMAND)
 ENDS = {MEASUREMENT: (PLANT, OBSERVER), ESTIMATE: (OBSERVER, PLANT),      # (sender, receiver)
         SAMPLE: (PLANT, CONTROLLER), COMMAND: (CONTROLLER, PLANT)}
@@ -92,7 +95,28 @@ class Truth(NamedTuple):
     tau: Vec
 
 
-Message = Measurement | Estimate | Sample | Command | NoCommand | Truth
+class NetDone(NamedTuple):
+    """plant -> network, every sample of a networked run: the plant is done with sample k;
+    `into` messages of this arm entered the network at t_k (its samples, and the answers to
+    samples it sent past the network). `stop`: the plant stopped (it diverged), no more come."""
+
+    k: int
+    into: int
+    stop: bool
+
+
+class NetTick(NamedTuple):
+    """network -> plant: every delivery through t_k is decided. `expect`: the messages to this
+    plant that the network caused in this round (commands it delivered, or commands answering
+    samples it delivered); `dropped`: (link, joint, seq, reason) of this arm's messages dropped
+    through t_k."""
+
+    k: int
+    expect: int
+    dropped: tuple[tuple[str, int, int, str], ...]
+
+
+Message = Measurement | Estimate | Sample | Command | NoCommand | Truth | NetDone | NetTick
 
 
 def ident(msg: Message) -> int:

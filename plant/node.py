@@ -24,6 +24,8 @@ from etc_cosim.protocol import (
     CONTROLLER,
     ESTIMATE,
     MEASUREMENT,
+    NETDONE,
+    NETTICK,
     NOCOMMAND,
     OBSERVER,
     PLANT,
@@ -33,6 +35,8 @@ from etc_cosim.protocol import (
     Estimate,
     Measurement,
     Message,
+    NetDone,
+    NetTick,
     NoCommand,
     Out,
     Rejected,
@@ -83,6 +87,11 @@ class PlantNode:
     command_delay
         Lockstep only: whole samples that the sample of (joint, seq) and its command spend on
         the two gated links together; None when neither link delays.
+    network
+        Lockstep with a network component: the links in `network` (some of sample, command)
+        cross it. At every sample the plant tells the network it is done with k (NetDone) and
+        waits for its tick of k instead of an answer to each sample: a command the network
+        delivered in (t_k-1, t_k] applies at sample k.
     """
 
     name: str = PLANT
@@ -93,7 +102,8 @@ class PlantNode:
                  substeps: int, samples: int, q0: Vec, qd0: Vec, lockstep: bool = True,
                  truth: bool = False, resend_after: int = 0, on_controller_loss: str = "hold",
                  command_delay: Callable[[int, int], int] | None = None,
-                 limits: Limits = Limits(), outage: tuple[int, int] | None = None):
+                 limits: Limits = Limits(), outage: tuple[int, int] | None = None,
+                 network: tuple[str, ...] = ()):
         if on_controller_loss not in SAFE_POLICIES:
             raise ValueError(f"control.on_controller_loss: unknown policy {on_controller_loss!r}")
         n = len(q0)
@@ -132,6 +142,14 @@ class PlantNode:
         self.late_estimates = 0
         self.late_commands = 0          # applied at a later sample than their own
         self.reordered_commands = 0     # overtaken by a newer one of their joint: not applied
+        self.network = network          # the links that cross a network component
+        if network:
+            self.subscriptions = (*self.subscriptions, NETTICK)
+            self.publications = (*self.publications, NETDONE)
+        self._tick: NetTick | None = None   # the network's tick of this sample
+        self._from_net = 0              # messages the network caused, handled this sample
+        self._final_sent = False        # a stopped plant told the network
+        self.network_dropped = 0        # samples and commands the network dropped
 
     @property
     def done(self) -> bool:
@@ -157,7 +175,7 @@ class PlantNode:
                         or _beyond(t, "q''", "rad/s^2", self._qdd, lim.wire)
                         or _beyond(t, "w", "N m", self._w, lim.wire))
         if self.stopped:
-            return []
+            return self._final()
         self.measured = k + 1
         self._fired, self._x_d, self._e_p, self._e_nu = self.sensor.check(t, self.q, self.qd)
         outs: list[Out] = [(MEASUREMENT, None,
@@ -165,7 +183,7 @@ class PlantNode:
         self._sent = outs               # what `unanswered` publishes again
         if not self.controller_up:
             self.outage_samples += 1
-            return outs
+            return self._done_with(k, outs)
         for j, (p, v) in enumerate(self._fired):
             if p or v:
                 outs.append((SAMPLE, j, Sample(k, self._seq[j], j, t, self.q[j], self.qd[j], p, v)))
@@ -173,11 +191,31 @@ class PlantNode:
                 if self.resend_after:
                     self._unanswered_since[j] = k
                 self._outstanding[j] += 1
+        return self._done_with(k, outs) if self.network else outs
+
+    def _done_with(self, k: int, outs: list[Out]) -> list[Out]:
+        """A networked plant's sample ends with its NetDone: what of it entered the network."""
+        if not self.network:
+            return outs
+        # each sample enters the network now, or its answer does (only commands cross)
+        into = sum(1 for o in outs if o[0] == SAMPLE)
+        outs.append((NETDONE, None, NetDone(k, into, False)))
         return outs
+
+    def _final(self) -> list[Out]:
+        """A stopped networked plant tells the network once that nothing more will come."""
+        if not self.network or self._final_sent:
+            return []
+        self._final_sent = True
+        return [(NETDONE, None, NetDone(self.k, 0, True))]
 
     @property
     def ready(self) -> bool:
         """The estimate of this sample and an answer to every sample sent have arrived."""
+        if self.network:
+            tick = self._tick
+            return ((self._w_hat is not None or not self.observer_up) and tick is not None
+                    and self._from_net >= tick.expect)
         return ((self._w_hat is not None or not self.observer_up)
                 and not any(self._outstanding))
 
@@ -195,6 +233,17 @@ class PlantNode:
             if type(msg) is Command:
                 due = msg.k + (self._delay(msg.joint, msg.seq) if self._delay else 0)
                 self._pending.append((max(due, self.k), msg.joint, msg.seq, msg))
+                if self.network:
+                    self._from_net += 1
+        elif type(msg) is NetTick and self.network:
+            if msg.k != self.k or self._tick is not None:
+                raise Rejected("future" if msg.k > self.k else "stale",
+                               f"tick k = {msg.k} at sample {self.k}")
+            self._tick = msg
+            for link, j, _seq, _reason in msg.dropped:
+                self.network_dropped += 1
+                if self._outstanding[j] and link in (SAMPLE, COMMAND):
+                    self._outstanding[j] -= 1      # no command will come for it
         else:
             raise Rejected("kind", f"{type(msg).__name__} on the {link} link")
         return self._maybe_advance()
@@ -214,7 +263,7 @@ class PlantNode:
             raise Rejected("future", f"answer k = {msg.k} seq {msg.seq} joint {j} at sample "
                                      f"{self.k}, newest sample seq {last}")
         if (self._outstanding[j] == 0
-                or (self.lockstep and (msg.k != self.k or msg.seq != last))):
+                or (self.lockstep and not self.network and (msg.k != self.k or msg.seq != last))):
             raise Rejected("stale", f"answer k = {msg.k} seq {msg.seq} joint {j} at sample "
                                     f"{self.k}")
         self._outstanding[j] -= 1
@@ -223,6 +272,8 @@ class PlantNode:
         outs: list[Out] = []
         while self.lockstep and self.ready and not self.done:  # several, if nothing is awaited
             outs += self._advance()
+        if self.network and self.stopped:
+            outs += self._final()
         return outs
 
     def peer_lost(self, node: str) -> list[Out]:
@@ -268,11 +319,16 @@ class PlantNode:
                 "late_estimates": self.late_estimates, "late_commands": self.late_commands,
                 "reordered_commands": self.reordered_commands,
                 "commands_in_flight_at_end": len(self._pending),
+                **({"network_dropped": self.network_dropped} if self.network else {}),
                 "brake_max_abs_hold_error": list(self.actuator.hold_error)}
 
     def unanswered(self) -> list[Out]:
         """What this sample still waits an answer to, to be published again as it was: the
         measurement without its estimate, the samples of joints without their command."""
+        if self.network:     # everything of this sample until the network's tick
+            return [o for o in self._sent
+                    if (o[0] == MEASUREMENT and self._w_hat is None and self.observer_up)
+                    or (o[0] != MEASUREMENT and self._tick is None)]
         return [o for o in self._sent
                 if (o[0] == MEASUREMENT and self._w_hat is None and self.observer_up)
                 or (o[0] == SAMPLE and o[1] is not None and self._outstanding[o[1]])]
@@ -280,6 +336,13 @@ class PlantNode:
     def waiting_for(self) -> str:
         """What the lockstep is waiting on, for error messages."""
         parts = ["the estimate"] if self._w_hat is None else []
+        if self.network:
+            if self._tick is None:
+                parts.append(f"the network's tick of sample {self.k}")
+            elif self._from_net < self._tick.expect:
+                parts.append(f"{self._tick.expect - self._from_net} commands the network "
+                             "delivered")
+            return " and ".join(parts) or "nothing"
         joints = [j for j, c in enumerate(self._outstanding) if c]
         if joints:
             parts.append(f"commands of joints {joints}")
@@ -312,7 +375,7 @@ class PlantNode:
         tau = self.actuator.torque(t, self.q, self.qd, self._w_hat)
         self.stopped = _beyond(t, "tau", "N m", tau, self.limits.tau)
         if self.stopped:
-            return []
+            return self._final()
         self.trace.record(self.q, self.qd, self._qdd, tau, self._x_d, self._e_p, self._e_nu,
                           self._w, self._w_hat, tuple(p for p, _ in self._fired),
                           tuple(v for _, v in self._fired))
@@ -321,5 +384,6 @@ class PlantNode:
         self.q, self.qd = self.arm.step(t, self.q, self.qd, tau, self.h, self.substeps)
         self.tau_prev = tau
         self._w_hat_last, self._w_hat = self._w_hat, None
+        self._tick, self._from_net = None, 0
         self.k += 1
         return truth if self.done else self._sample() + truth   # the critical message first

@@ -46,11 +46,11 @@ ALLOWED: dict[str, set[str]] = {
     "pinocchio": {"core"},   # only the shell imports it, to build a scenario's arm
     "core": {"core"},
     "registry": {"core"},    # the plugin classes it loads by name are not imports
-    "config": {"core", "registry"},
+    "config": {"core", "registry", "network"},   # the network's parameter records
     "protocol": {"core"},
     "nodes": {"core", "protocol", "nodes"},
     "network": {"core", "network"},
-    "wire": {"core", "config", "protocol", "wire"},
+    "wire": {"core", "config", "protocol", "network", "wire"},
     "security": {"protocol", "wire", "security"},
     "outputs": {"core", "config", "protocol", "wire", "outputs"},
     "shell": set(RINGS),
@@ -67,7 +67,7 @@ EXTERNAL: dict[str, set[str] | None] = {
     "core": _PURE,
     "registry": _PURE | {"importlib", "inspect", "hashlib", "marshal"},
     "config": _PURE | {"tomllib", "pathlib", "json", "re", "keyword", "importlib", "inspect",
-                       "hashlib", "marshal"},
+                       "hashlib", "marshal", "heapq", "bisect", "fractions"},
     "protocol": _PURE,
     "nodes": _PURE,
     # pure: virtual time only, no clock, no I/O

@@ -14,7 +14,7 @@ from typing import Any, NotRequired, TypedDict, cast
 import numpy as np
 
 from etc_cosim.config import Scenario
-from etc_cosim.protocol import ENDS, GATED, LINKS
+from etc_cosim.protocol import ENDS, GATED, LINKS, NETWORK
 
 SETTLE_TOL_RAD = 1e-3
 CHECK_TIMES_S = (1.0, 5.0, 10.0)
@@ -41,6 +41,8 @@ class Report(TypedDict):
     stopped: NotRequired[str]               # why the run ended early (it diverged)
     realtime: NotRequired[dict[str, Any]]
     missing_counters: NotRequired[list[str]]
+    network: NotRequired[dict[str, Any]]    # a networked run: latency, drops, utilisation
+    fleet: NotRequired[dict[str, Any]]      # which arm of how many
 
 
 def build(sc: Scenario, trace: dict[str, np.ndarray], ledgers: dict[str, dict[str, Any]],
@@ -129,7 +131,7 @@ def _links(ledgers: dict[str, dict[str, Any]], n: int, samples: int) -> dict[str
                 "baseline_bytes": round(samples * b / m) if m and b is not None else None,
                 "beyond_baseline_messages": max(0, m - samples) if m is not None else None,
                 "lost_messages": (sum(r[2] for r in rows("lost", link, receiver) if r[1] == j)
-                                  if known_r else None),
+                                  + _net_dropped(ledgers, link, j) if known_r else None),
                 "duplicated_messages": (sum(r[2] for r in rows("duplicated", link, receiver)
                                             if r[1] == j) if known_r else None),
             })
@@ -161,7 +163,19 @@ def _links(ledgers: dict[str, dict[str, Any]], n: int, samples: int) -> dict[str
             "per_joint": per if link in GATED else [],
             "unknown": "; ".join(unknown) or None,
         }
+        if NETWORK in ledgers:   # a network component ran: its drops, by reason
+            dropped: dict[str, int] = {}
+            for lk, _j, reason, c in ledgers[NETWORK]["dropped"]:
+                if lk == link:
+                    dropped[reason] = dropped.get(reason, 0) + c
+            out[link]["dropped"] = dropped
     return out
+
+
+def _net_dropped(ledgers: dict[str, dict[str, Any]], link: str, joint: int | None) -> int:
+    """Messages of this link and joint the network component dropped (0 without one)."""
+    led = ledgers.get(NETWORK)
+    return sum(r[3] for r in led["dropped"] if r[0] == link and r[1] == joint) if led else 0
 
 
 def _rejections(ledgers: dict[str, dict[str, Any]]) -> dict[str, dict[str, int]]:

@@ -30,7 +30,15 @@ class Outcome:
 
 
 def run_memory(sc: Scenario, progress: bool = False) -> Outcome:
-    """Run the scenario in this process and return its report and trace."""
+    """Run the scenario in this process and return its report and trace (of its one arm: a
+    fleet of several runs with `etc_cosim.shell.fleet.run_fleet`)."""
+    if sc.networked:
+        if sc.n_arms > 1:
+            raise ValueError(f"fleet.arms = {sc.fleet.arms}: a fleet's runs come from "
+                             "run_fleet, one outcome per arm")
+        from etc_cosim.shell.fleet import run_fleet
+
+        return run_fleet(sc, progress).arms[0]
     n = sc.n_joints
     codec, keys = Codec(sc.run.run_id, n), Keys(sc.run.run_id, n)
     plant = wiring.plant(sc)

@@ -5,9 +5,14 @@ The nodes never read the scenario: the shell builds their parts here and hands t
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
+from etc_cosim import network as net
 from etc_cosim.config import ConfigError, Scenario
 from etc_cosim.controller.node import ControllerNode
 from etc_cosim.core.arm import ArmModel, LinkParams, TwoLinkArm
@@ -22,10 +27,12 @@ from etc_cosim.plant.disturbance import Disturbance
 from etc_cosim.plant.dynamics import TrueArm
 from etc_cosim.plant.node import Limits, PlantNode
 from etc_cosim.plant.sensor import Sensor
-from etc_cosim.protocol import COMMAND, OBSERVER, SAMPLE, Node
+from etc_cosim.protocol import COMMAND, CONTROLLER, OBSERVER, PLANT, SAMPLE, Node
 from etc_cosim.registry import LAWS, OBSERVERS, REGISTRIES, TRIGGERS
 from etc_cosim.wire.impair import LinkModel
-from etc_cosim.wire.schema import MAX_ABS
+from etc_cosim.wire.keys import Keys
+from etc_cosim.wire.schema import MAX_ABS, Codec
+from etc_cosim.wire.switch import Switch
 
 
 def arm_params(sc: Scenario) -> LinkParams:
@@ -130,6 +137,8 @@ def check(sc: Scenario) -> None:
     had is refused before any process starts (a ConfigError naming it)."""
     triggers(sc, joint_laws(sc))
     observer(sc)
+    if sc.networked:
+        network_model(sc)
 
 
 def plugins_in_use(sc: Scenario) -> list[tuple[str, str]]:
@@ -179,6 +188,78 @@ def check_trace_budget(sc: Scenario) -> None:
                           f"run.max_trace_mb = {sc.run.max_trace_mb:g}")
 
 
+# -- the network and the fleet ---------------------------------------------------------------
+
+
+def arm_scenarios(sc: Scenario) -> list[Scenario]:
+    """The scenario of each arm of the fleet: arm 0's is `sc`; with fleet.phases = "drawn",
+    every other arm's trajectory and disturbance phases are uniform in [0, 2 pi), drawn from
+    (fleet.seed, the arm's index) in a fixed order: trajectory phases joint by joint, then the
+    disturbance's two."""
+    out = [sc]
+    for a in range(1, sc.n_arms):
+        if sc.fleet.phases == "same":
+            out.append(sc)
+            continue
+        g = np.random.default_rng([sc.fleet.seed, a])
+        phase = tuple(tuple(float(g.uniform(0.0, 2 * math.pi)) for _ in row)
+                      for row in sc.trajectory.phase)
+        force_phase = tuple(float(g.uniform(0.0, 2 * math.pi)) for _ in range(2))
+        out.append(dataclasses.replace(
+            sc, trajectory=dataclasses.replace(sc.trajectory, phase=phase),
+            disturbance=dataclasses.replace(sc.disturbance, force_phase=force_phase)))
+    return out
+
+
+def network_links(sc: Scenario) -> tuple[str, ...]:
+    """The links that cross a network component (none without one)."""
+    return tuple(sc.network.links) if sc.networked else ()
+
+
+def keys(sc: Scenario, arm: int = 0) -> Keys:
+    """The keys of one arm: under etc/<run>/arm<i> in a fleet, etc/<run> otherwise."""
+    return Keys(sc.run.run_id, sc.n_joints, arm if sc.fleet.arms >= 1 else None,
+                network_links(sc))
+
+
+def node_names(sc: Scenario, arm: int) -> dict[str, str]:
+    """The network's node of each role of an arm (network.controllers: one host for all)."""
+    ctl = "controller" if sc.network.controllers == "shared" else f"arm{arm}/controller"
+    return {PLANT: f"arm{arm}/plant", CONTROLLER: ctl}
+
+
+def flows(sc: Scenario) -> dict[tuple[int, str, int], net.Flow]:
+    """Every flow of the network: per arm, link that crosses it and joint."""
+    ends = {SAMPLE: (PLANT, CONTROLLER), COMMAND: (CONTROLLER, PLANT)}
+    out = {}
+    for a in range(sc.n_arms):
+        names = node_names(sc, a)
+        for link in sc.network.links:
+            src, dst = ends[link]
+            for j in range(sc.n_joints):
+                out[(a, link, j)] = net.Flow(names[src], names[dst], link, arm=a, joint=j,
+                                             period_s=sc.run.period_s)
+    return out
+
+
+def network_model(sc: Scenario, the_flows: dict | None = None) -> net.Network:
+    """The scenario's network model for its flows; a setting the flows make impossible (a
+    TDMA schedule without a slot for a node, identifiers beyond id_bits) names the field."""
+    fl = the_flows if the_flows is not None else flows(sc)
+    try:
+        return net.build(sc.network.params, list(fl.values()))
+    except net.ParamError as exc:
+        raise ConfigError(f"network.{exc}") from None
+
+
+def switch(sc: Scenario) -> Switch:
+    """The network component of a networked run (one for the whole fleet)."""
+    fl = flows(sc)
+    return Switch(network_model(sc, fl), [keys(sc, a) for a in range(sc.n_arms)],
+                  Codec(sc.run.run_id, sc.n_joints), fl, sc.run.period_s,
+                  sc.network.payload_bytes)
+
+
 def plant(sc: Scenario, lockstep: bool = True, truth: bool = False) -> PlantNode:
     check_trace_budget(sc)
     model = arm_model(sc)
@@ -194,7 +275,8 @@ def plant(sc: Scenario, lockstep: bool = True, truth: bool = False) -> PlantNode
                      qd0=sc.initial.qd, lockstep=lockstep, truth=truth,
                      resend_after=sc.trigger.resend_after,
                      on_controller_loss=sc.control.on_controller_loss,
-                     command_delay=command_delay(sc), limits=limits(sc), outage=outage(sc))
+                     command_delay=command_delay(sc), limits=limits(sc), outage=outage(sc),
+                     network=network_links(sc))
 
 
 def outage(sc: Scenario) -> tuple[int, int] | None:
@@ -224,7 +306,8 @@ def observer(sc: Scenario) -> ObserverNode:
 
 
 def controller(sc: Scenario, lockstep: bool = True) -> ControllerNode:
-    return ControllerNode(trajectory(sc), joint_laws(sc), lockstep=lockstep)
+    # behind a network, a dropped sample leaves a gap in its joint's sequence
+    return ControllerNode(trajectory(sc), joint_laws(sc), lockstep=lockstep and not sc.networked)
 
 
 def responder(sc: Scenario, role: str, lockstep: bool = True) -> Node:

@@ -15,6 +15,8 @@ class Ledger:
         self.duplicated: Counter[tuple[str, int | None]] = Counter()  # extra copies delivered
         self.resent: Counter[tuple[str, int | None]] = Counter()      # sent again, same seq
         self.deduplicated: Counter[tuple[str, int | None]] = Counter()  # repeats dropped here
+        # the network's drops (a networked run's network component): link, joint, reason
+        self.dropped: Counter[tuple[str, int | None, str]] = Counter()
 
     def count_sent(self, link: str, joint: int | None, nbytes: int) -> None:
         c = self.sent.get((link, joint))
@@ -48,6 +50,8 @@ class Ledger:
             "resent": [[lk, j, c] for (lk, j), c in sorted(self.resent.items(), key=_order)],
             "deduplicated": [[lk, j, c]
                              for (lk, j), c in sorted(self.deduplicated.items(), key=_order)],
+            "dropped": [[lk, j, r, c] for (lk, j, r), c
+                        in sorted(self.dropped.items(), key=_rejected_order)],
         }
 
 

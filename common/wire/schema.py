@@ -20,6 +20,8 @@ from etc_cosim.protocol import (
     COMMAND,
     ESTIMATE,
     MEASUREMENT,
+    NETDONE,
+    NETTICK,
     NOCOMMAND,
     SAMPLE,
     TRUTH,
@@ -27,6 +29,8 @@ from etc_cosim.protocol import (
     Estimate,
     Measurement,
     Message,
+    NetDone,
+    NetTick,
     NoCommand,
     Sample,
     Truth,
@@ -35,7 +39,7 @@ from etc_cosim.protocol import (
 VERSION = 1
 MAX_ABS = 1e9   # no angle, rate, torque or time of a sane run comes near; beyond it pow() overflows
 KIND = {MEASUREMENT: "meas", ESTIMATE: "est", SAMPLE: "smp", COMMAND: "cmd", NOCOMMAND: "nocmd",
-        TRUTH: "truth"}
+        TRUTH: "truth", NETDONE: "done", NETTICK: "tick"}
 _FIELDS = {
     MEASUREMENT: frozenset({"v", "kind", "run", "k", "t", "q", "qd", "qdd", "tau"}),
     ESTIMATE: frozenset({"v", "kind", "run", "k", "w_hat"}),
@@ -43,9 +47,13 @@ _FIELDS = {
     COMMAND: frozenset({"v", "kind", "run", "k", "seq", "j", "phi_p", "u_nu"}),
     NOCOMMAND: frozenset({"v", "kind", "run", "k", "seq", "j"}),
     TRUTH: frozenset({"v", "kind", "run", "k", "x_d", "e_p", "e_nu", "w", "tau"}),
+    NETDONE: frozenset({"v", "kind", "run", "k", "into", "stop"}),
+    NETTICK: frozenset({"v", "kind", "run", "k", "expect", "dropped"}),
 }
+DROP_REASONS = ("overflow", "superseded", "loss")
 _OPTIONAL = {COMMAND: frozenset({"phi_p", "u_nu"})}
-LEDGER_FIELDS = {"sent", "received", "rejected", "lost", "duplicated", "resent", "deduplicated"}
+LEDGER_FIELDS = {"sent", "received", "rejected", "lost", "duplicated", "resent", "deduplicated",
+                 "dropped"}
 
 
 class SchemaError(ValueError):
@@ -67,6 +75,7 @@ class Codec:
         self.run = run_tag(run_id)
         self.n = n_joints
         self.max_bytes = 256 + 48 * n_joints
+        self.max_tick = 256 + 2048 * n_joints     # a tick lists the round's drops
         self._pack = msgpack.Packer(use_bin_type=True).pack
 
     # -- encode -------------------------------------------------------------------------
@@ -98,13 +107,19 @@ class Codec:
         if type(msg) is NoCommand:
             return self._pack({"v": VERSION, "kind": "nocmd", "run": self.run, "k": msg.k,
                                "seq": msg.seq, "j": msg.joint})
+        if type(msg) is NetDone:
+            return self._pack({"v": VERSION, "kind": "done", "run": self.run, "k": msg.k,
+                               "into": msg.into, "stop": msg.stop})
+        if type(msg) is NetTick:
+            return self._pack({"v": VERSION, "kind": "tick", "run": self.run, "k": msg.k,
+                               "expect": msg.expect, "dropped": msg.dropped})
         raise TypeError(f"not a message: {msg!r}")
 
     # -- decode -------------------------------------------------------------------------
 
     def decode(self, link: str, payload: bytes, joint: int | None = None) -> Message:
         """The message of `link` in `payload`; `joint` is the joint its key names, if any."""
-        if len(payload) > self.max_bytes:
+        if len(payload) > (self.max_bytes if link != NETTICK else self.max_tick):
             raise SchemaError("oversize", f"{len(payload)} bytes > {self.max_bytes}")
         try:
             d = msgpack.unpackb(payload, raw=False, use_list=False, strict_map_key=True)
@@ -133,6 +148,10 @@ class Codec:
             return Estimate(k, self._vec(d, "w_hat"))
         if link == TRUTH:
             return Truth(k, *(self._vec(d, f) for f in ("x_d", "e_p", "e_nu", "w", "tau")))
+        if link == NETDONE:
+            return NetDone(k, _int(d, "into"), _bool(d, "stop"))
+        if link == NETTICK:
+            return NetTick(k, _int(d, "expect"), self._drops(d["dropped"]))
         seq, j = _int(d, "seq"), _int(d, "j")
         if j >= self.n or (joint is not None and j != joint):
             raise SchemaError("joint", f"j = {j} (key joint {joint}, {self.n} joints)")
@@ -146,6 +165,19 @@ class Codec:
         if phi_p is None and u_nu is None:
             raise SchemaError("fields", "a command needs phi_p or u_nu")
         return Command(k, seq, j, phi_p, u_nu)
+
+    def _drops(self, v: Any) -> tuple[tuple[str, int, int, str], ...]:
+        """A tick's drops: (link, joint, seq, reason) each, of this run's links and joints."""
+        if type(v) is not tuple:
+            raise SchemaError("type", f"dropped = {v!r}: expected a list")
+        for item in v:
+            ok = (type(item) is tuple and len(item) == 4 and item[0] in (SAMPLE, COMMAND)
+                  and type(item[1]) is int and 0 <= item[1] < self.n
+                  and type(item[2]) is int and item[2] >= 0 and item[3] in DROP_REASONS)
+            if not ok:
+                raise SchemaError("type", f"dropped entry {item!r}: expected [link, joint, "
+                                          "seq, reason]")
+        return v
 
     def _vec(self, d: dict, name: str) -> tuple[float, ...]:
         v = d[name]
