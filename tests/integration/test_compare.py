@@ -21,8 +21,11 @@ def paper():
     return run_memory(config.load())
 
 
-def test_the_dynamic_trigger_sends_no_more_than_the_papers_and_tracks_to_1e_3_rad(paper):
-    dyn = run_memory(config.load(f"{SCENARIOS}/compare.toml", ["trigger.kind=dynamic"]))
+@pytest.mark.parametrize("kind", ["dynamic", "slack_budget"])
+def test_the_dynamic_triggers_send_no_more_than_the_papers_and_track_to_1e_3_rad(paper, kind):
+    """A result of these runs (compare.toml's settings), not a theorem: on the closed loop the
+    runs part at the first delayed event."""
+    dyn = run_memory(config.load(f"{SCENARIOS}/compare.toml", [f"trigger.kind={kind}"]))
     for link in ("sample", "command"):
         assert dyn.report["links"][link]["sent_messages"] <= \
             paper.report["links"][link]["sent_messages"], link

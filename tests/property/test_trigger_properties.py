@@ -1,5 +1,5 @@
-"""Properties of the trigger policies on random signals: the dynamic trigger never fires before
-the static one with the same threshold; periodic N fires exactly ceil(samples / N) times per
+"""Properties of the trigger policies on random signals: the dynamic triggers (Girard's on the
+Lyapunov slack, and the slack budget) never fire before the static one with the same threshold; periodic N fires exactly ceil(samples / N) times per
 joint; the default sensor is, decision for decision, the paper's (28)/(38) as first written."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from etc_cosim import config
 from etc_cosim.core.laws import JointLaws
-from etc_cosim.core.triggers import Dynamic, Paper, Periodic
+from etc_cosim.core.triggers import Dynamic, Paper, Periodic, SlackBudget
 from etc_cosim.plant.sensor import Sensor
 from etc_cosim.shell import wiring
 from tests.paper import paper_sensor, phi, phi_and_trigger, trigger
@@ -57,14 +57,17 @@ def _first_static_event(es, g, rho, start):
     return later[0] if later else None
 
 
+DYNAMIC = st.sampled_from([Dynamic, SlackBudget])
+
+
 @CASES
 @given(error_signals(), st.sampled_from([GP, GV]), st.floats(0.01, 0.9),
-       st.floats(0.01, 100.0), st.floats(1e-3, 100.0))
+       st.floats(0.01, 100.0), st.floats(1e-3, 100.0), DYNAMIC)
 def test_the_dynamic_trigger_never_fires_before_the_static_one_with_the_same_threshold(
-        es, g, rho, lam, theta):
+        es, g, rho, lam, theta, kind):
     """From each of its events t_k, the dynamic trigger's next event comes no earlier than the
     next event of the static trigger (28) started afresh at t_k on the same signal."""
-    dyn = _events(Dynamic(rho, g.k_0, lam, theta, H), es, g, 0)
+    dyn = _events(kind(rho, g.k_0, lam, theta, H), es, g, 0)
     for k, nxt in zip(dyn, [*dyn[1:], None], strict=True):
         static = _first_static_event(es, g, rho, k)
         if static is None:
@@ -76,18 +79,19 @@ def test_the_dynamic_trigger_never_fires_before_the_static_one_with_the_same_thr
 def test_the_random_signals_make_both_triggers_fire_many_times():
     """The properties above are not vacuous: on such a signal both fire again and again."""
     es = (0.2 * np.sin(25.0 * np.arange(600) * H) + 0.01).tolist()
-    dyn = _events(Dynamic(0.3, GP.k_0, 1.0, 0.01, H), es, GP, 0)
     static = _events(Paper(0.3, GP.k_0), es, GP, 0)
-    assert len(static) > len(dyn) > 10
+    for kind in (Dynamic, SlackBudget):
+        dyn = _events(kind(0.3, GP.k_0, 1.0, 0.01, H), es, GP, 0)
+        assert len(static) > len(dyn) > 10, kind
 
 
 @CASES
 @given(error_signals(), st.sampled_from([GP, GV]), st.floats(0.01, 0.9),
-       st.floats(0.01, 100.0), st.floats(1e-3, 100.0))
+       st.floats(0.01, 100.0), st.floats(1e-3, 100.0), DYNAMIC)
 def test_at_every_sample_the_dynamic_trigger_fires_only_where_the_static_one_would(
-        es, g, rho, lam, theta):
+        es, g, rho, lam, theta, kind):
     """The pointwise form: with the same z and part, a dynamic event is a static event."""
-    dyn, static = Dynamic(rho, g.k_0, lam, theta, H), Paper(rho, g.k_0)
+    dyn, static = kind(rho, g.k_0, lam, theta, H), Paper(rho, g.k_0)
     held = 0.0
     for k, e in enumerate(es):
         p = phi(e, g)
@@ -124,10 +128,10 @@ def test_at_the_threshold_the_paper_policy_is_28_to_the_last_bit(case):
 
 
 @settings(max_examples=400, deadline=None)
-@given(at_the_threshold(), st.floats(0.01, 100.0), st.floats(1e-3, 100.0))
-def test_at_the_threshold_the_dynamic_trigger_fires_only_where_28_does(case, lam, theta):
+@given(at_the_threshold(), st.floats(0.01, 100.0), st.floats(1e-3, 100.0), DYNAMIC)
+def test_at_the_threshold_the_dynamic_trigger_fires_only_where_28_does(case, lam, theta, kind):
     g, e, rho, z, part = case
-    fired = Dynamic(rho, g.k_0, lam, theta, H).fire(e, 0.0, z, part, False)   # eta = 0
+    fired = kind(rho, g.k_0, lam, theta, H).fire(e, 0.0, z, part, False)   # eta = 0
     assert not fired or trigger(z, e, rho, g) >= 0.0
 
 

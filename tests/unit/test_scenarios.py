@@ -36,9 +36,13 @@ CLAIMS: dict[str, dict[str, Any]] = {
     # every trigger kind's parameters, for the comparison; the paper's own run is unchanged
     "compare.toml": {"trigger.periodic.period_samples": 94, "trigger.relative.sigma": 0.5,
                      "trigger.dynamic.rho_p": (0.1, 0.4), "trigger.dynamic.rho_nu": (0.1, 0.4),
-                     "trigger.dynamic.lambda": 1.0, "trigger.dynamic.theta": 10.0,
+                     "trigger.dynamic.lambda": 1.0, "trigger.dynamic.theta": 1000.0,
+                     "trigger.slack_budget.rho_p": (0.1, 0.4),
+                     "trigger.slack_budget.rho_nu": (0.1, 0.4),
+                     "trigger.slack_budget.lambda": 1.0, "trigger.slack_budget.theta": 10.0,
                      "trigger.deadband.delta_p": 0.01, "trigger.deadband.delta_nu": 0.1,
-                     "compare.vary": ("trigger.kind=paper,dynamic,relative,deadband,periodic",)},
+                     "compare.vary": ("trigger.kind=paper,dynamic,slack_budget,relative,deadband,"
+                                      "periodic",)},
 }
 
 

@@ -11,7 +11,7 @@ from etc_cosim import config, registry
 from etc_cosim.config import ConfigError
 from etc_cosim.core.laws import JointLaws, LawGains
 from etc_cosim.core.trajectory import SumOfSines
-from etc_cosim.core.triggers import Deadband, Dynamic, Paper, Periodic, Relative
+from etc_cosim.core.triggers import Deadband, Dynamic, Paper, Periodic, Relative, SlackBudget
 from etc_cosim.observer.fxo import NoObserver
 from etc_cosim.plant.sensor import Sensor
 from etc_cosim.shell import wiring
@@ -79,65 +79,87 @@ def test_deadband_fires_when_the_measured_value_moved_delta_since_its_last_event
         [True, False, False, True, False, True, False, True]
 
 
-# --- dynamic (Girard) --------------------------------------------------------------------------
+# --- dynamic (Girard, on the Lyapunov slack) and the slack budget -----------------------------
 
 # lambda = 0.5 and h = 2 ln 2: exp(-lambda h) = 1/2 and (1 - exp(-lambda h)) / lambda = 1, so
-# eta(k + 1) = eta(k) / 2 + (Theta - |z|), with |z| = 0 after an event. rho = 0.5, k0 = 0:
+# eta(k + 1) = eta(k) / 2 + s, with |z| = 0 after an event. rho = 0.5, k0 = 0:
 # Theta = 0.5 part = 1 for part = 2.
 H = 2 * math.log(2)
 
 
-def test_dynamic_discretisation_is_the_exact_hold_of_eta_over_a_period():
-    t = Dynamic(0.5, 0.0, 0.5, 1.0, H)
+@pytest.mark.parametrize("kind", [Dynamic, SlackBudget])
+def test_dynamic_discretisation_is_the_exact_hold_of_eta_over_a_period(kind):
+    t = kind(0.5, 0.0, 0.5, 1.0, H)
     assert t.decay == pytest.approx(0.5, rel=1e-15)
     assert t.gain == pytest.approx(1.0, rel=1e-15)
 
 
-def test_dynamic_fires_on_eta_plus_theta_margin_below_zero_hand_worked():
-    t = Dynamic(0.5, 0.0, 0.5, 1.0, H)
-    steps, want_fire, want_eta = [], [], []
-    # k  |z|   margin = 1 - |z|  eta + margin  fires   eta after (margin 1 if fired)
-    # 0  -     forced                          yes     0/2 + 1 = 1
-    # 1  1.5   -0.5              0.5           no      1/2 - 0.5 = 0
-    # 2  1.2   -0.2              -0.2          yes     0/2 + 1 = 1
-    # 3  0.5   0.5               1.5           no      1/2 + 0.5 = 1
-    # 4  3.0   -2.0              -1.0          yes     1/2 + 1 = 1.5
-    for z, force, f, eta in ((0.0, True, True, 1.0), (1.5, False, False, 0.0),
-                             (1.2, False, True, 1.0), (0.5, False, False, 1.0),
-                             (3.0, False, True, 1.5)):
-        steps.append((0.0, 0.0, z, 2.0, force))
-        want_fire.append(f)
-        want_eta.append(eta)
-    got_fire, got_eta = [], []
+def run_steps(t, steps):
+    fired, eta = [], []
     for step in steps:
-        got_fire.append(t.fire(*step))
-        got_eta.append(t.eta)
-    assert got_fire == want_fire
-    assert got_eta == pytest.approx(want_eta, abs=1e-12)
+        fired.append(t.fire(*step))
+        eta.append(t.eta)
+    return fired, eta
+
+
+def test_dynamic_fires_when_eta_plus_theta_times_the_lyapunov_slack_is_below_zero():
+    """s = |e| (Theta - |z|): eta' = -lambda eta + s, fire when eta + theta s < 0."""
+    # k  e    |z|  s = |e|(1 - |z|)  eta + s   fires  eta after (s = |e| if fired)
+    # 0  2    -    forced                    yes    0/2 + 2 = 2
+    # 1  2    1.5  -1                1       no     2/2 - 1 = 0
+    # 2  2    1.2  -0.4              -0.4    yes    0/2 + 2 = 2
+    # 3  2    0.5  1                 3       no     2/2 + 1 = 2
+    # 4  0.5  3.0  -1                1       no     2/2 - 1 = 0
+    # 5  0.5  3.0  -1                -1      yes    0/2 + 0.5 = 0.5
+    # 6  0    5.0  0                 0.5     no     0.5/2 + 0 = 0.25 (static fires: Y = 5 >= 0)
+    steps = [(e, 0.0, z, 0.0 if e == 0.0 else 2.0, k == 0)
+             for k, (e, z) in enumerate([(2.0, 0.0), (2.0, 1.5), (2.0, 1.2), (2.0, 0.5),
+                                         (0.5, 3.0), (0.5, 3.0), (0.0, 5.0)])]
+    fired, eta = run_steps(Dynamic(0.5, 0.0, 0.5, 1.0, H), steps)
+    assert fired == [True, False, True, False, False, True, False]
+    assert eta == pytest.approx([2.0, 0.0, 2.0, 2.0, 0.0, 0.5, 0.25], abs=1e-12)
+    assert fires(Paper(0.5, 0.0), steps) == [True, True, True, False, True, True, True]
+
+
+def test_the_slack_budget_is_driven_by_the_threshold_slack_without_the_error():
+    t = SlackBudget(0.5, 0.0, 0.5, 1.0, H)
+    # k  |z|   s = 1 - |z|   eta + s  fires   eta after (s = 1 if fired)
+    # 0  -     forced                 yes     0/2 + 1 = 1
+    # 1  1.5   -0.5          0.5      no      1/2 - 0.5 = 0
+    # 2  1.2   -0.2          -0.2     yes     0/2 + 1 = 1
+    # 3  0.5   0.5           1.5      no      1/2 + 0.5 = 1
+    # 4  3.0   -2.0          -1.0     yes     1/2 + 1 = 1.5
+    steps = [(7.0, 0.0, z, 2.0, k == 0) for k, z in enumerate([0.0, 1.5, 1.2, 0.5, 3.0])]
+    fired, eta = run_steps(t, steps)      # e = 7 changes nothing here: it is not in the rule
+    assert fired == [True, False, True, False, True]
+    assert eta == pytest.approx([1.0, 0.0, 1.0, 1.0, 1.5], abs=1e-12)
     # the static trigger with the same threshold fires at k = 1 too: the dynamic one waits
     assert fires(Paper(0.5, 0.0), steps) == [True, True, True, False, True]
 
 
-def test_dynamic_keeps_eta_at_or_above_zero():
-    t = Dynamic(0.5, 0.0, 0.5, 0.1, H)      # theta small: eta + 0.1 margin stays >= 0 at k = 1
-    t.fire(0.0, 0.0, 0.0, 2.0, True)        # eta = 1
-    assert t.fire(0.0, 0.0, 3.0, 2.0, False) is False   # 1 + 0.1 (1 - 3) = 0.8 >= 0
+@pytest.mark.parametrize("kind", [Dynamic, SlackBudget])
+def test_dynamic_keeps_eta_at_or_above_zero(kind):
+    t = kind(0.5, 0.0, 0.5, 0.1, H)         # theta small: eta + 0.1 s stays >= 0 at k = 1
+    t.fire(1.0, 0.0, 0.0, 2.0, True)        # eta = 1 (|e| = 1: both rules give s = 1)
+    assert t.fire(1.0, 0.0, 3.0, 2.0, False) is False   # 1 + 0.1 (1 - 3) = 0.8 >= 0
     assert t.eta == 0.0                     # 1/2 + (1 - 3) = -1.5, clamped
 
 
-def test_dynamic_with_a_large_theta_is_the_static_trigger():
-    dyn, static = Dynamic(0.5, 0.0, 0.5, 1e12, H), Paper(0.5, 0.0)
-    steps = [(0.0, 0.0, z, 2.0, i == 0) for i, z in enumerate([0, 1.5, 0.2, 1.01, 0.99, 2.0])]
+@pytest.mark.parametrize("kind", [Dynamic, SlackBudget])
+def test_dynamic_with_a_large_theta_is_the_static_trigger_where_the_error_is_not_zero(kind):
+    dyn, static = kind(0.5, 0.0, 0.5, 1e12, H), Paper(0.5, 0.0)
+    steps = [(1.0, 0.0, z, 2.0, i == 0) for i, z in enumerate([0, 1.5, 0.2, 1.01, 0.99, 2.0])]
     assert fires(dyn, steps) == fires(static, steps)
 
 
 # --- registry and bad parameters ---------------------------------------------------------------
 
 def test_the_built_in_kinds_come_from_the_entry_points_of_this_distribution():
-    builtin = {"paper", "periodic", "relative", "dynamic", "deadband"}
+    builtin = {"paper", "periodic", "relative", "dynamic", "slack_budget", "deadband"}
     assert builtin <= set(registry.TRIGGERS.names())
     for name, cls in [("paper", Paper), ("periodic", Periodic), ("relative", Relative),
-                      ("dynamic", Dynamic), ("deadband", Deadband)]:
+                      ("dynamic", Dynamic), ("slack_budget", SlackBudget),
+                      ("deadband", Deadband)]:
         assert registry.TRIGGERS.load(name) is cls
         assert registry.TRIGGERS.origin(name).distribution == "etc-cosim"
 
@@ -155,7 +177,8 @@ def test_a_policy_refuses_a_parameter_out_of_range(make, named):
 
 @pytest.mark.parametrize(("overrides", "named"), [
     (["trigger.kind=sometimes"], "trigger.kind = 'sometimes': unknown trigger kind 'sometimes' "
-                                 "(known: deadband, dynamic, paper, periodic, relative"),
+                                 "(known: deadband, dynamic, paper, periodic, relative, "
+                                 "slack_budget"),
     (["trigger.kind_nu=often"], "trigger.kind_nu = 'often'"),
     (["trigger.often.x=1"], "trigger.often: unknown trigger kind 'often'"),
     (["trigger.dynamic.theta=0"], "trigger.dynamic.theta = 0.0: entries must be > 0"),

@@ -9,9 +9,9 @@ whenever it fires, forced or not. The sensor keeps phi(e(t_k)), which the law ne
 from __future__ import annotations
 
 from etc_cosim.core.triggers.deadband import Deadband
-from etc_cosim.core.triggers.dynamic import Dynamic
+from etc_cosim.core.triggers.dynamic import Dynamic, SlackBudget
 from etc_cosim.core.triggers.paper import Paper
 from etc_cosim.core.triggers.periodic import Periodic
 from etc_cosim.core.triggers.relative import Relative
 
-__all__ = ["Deadband", "Dynamic", "Paper", "Periodic", "Relative"]
+__all__ = ["Deadband", "Dynamic", "Paper", "Periodic", "Relative", "SlackBudget"]

@@ -1,21 +1,31 @@
-"""A dynamic trigger on the paper's threshold (Girard, IEEE TAC 2015): an internal variable
-eta >= 0 with
+"""Girard's dynamic trigger (IEEE TAC 2015) on the Lyapunov slack of the paper's loop, and an
+earlier rule on the threshold's slack, kept under its own name.
 
-    eta' = -lambda eta + (Theta(e) - |z|),     fire when eta + theta (Theta(e) - |z|) < 0
+`dynamic`: per joint and loop, with V = e^2 / 2 the loop's share of the paper's V1 (32) (of V2
+for the velocity loop), the event-sampled law gives V' <= -|e| (|phi(e)| - |z|), and the static
+trigger keeps |z| <= Theta(e) = rho (k_a |e|^a + k_b |e|^b + k_lin |e|) + k_0, so that the slack
+of the decrease it guarantees is
 
-Theta(e) = rho (k_a |e|^a + k_b |e|^b + k_lin |e|) + k_0 is the paper's threshold, so
-Theta - |z| = -Y of (28)/(38). While eta >= 0 it can fire only where the static trigger would
-(Y > 0): eta is a budget that the time spent below the threshold fills and the time above it
-drains, and a larger theta brings it closer to the static trigger.
+    s = |e| (Theta(e) - |z|)          (>= 0 exactly where the static trigger holds: -|e| Y)
 
-At the sample rate: the rule is checked at t_k with eta(t_k); then eta is carried to t_k + h
-exactly for the input held over the period (a zero-order hold), with |z| taken after the check
-(0 if it fired, as z restarts at an event):
+Girard's internal variable eta >= 0 is driven by that slack, and the loop is sampled when the
+sum would go negative:
 
-    eta(t_k + h) = exp(-lambda h) eta(t_k) + (1 - exp(-lambda h)) / lambda (Theta - |z|)
+    eta' = -lambda eta + s,           fire when eta + theta s < 0
 
-and kept >= 0. In continuous time eta never goes negative; held over h it could only if
-lambda theta < exp(lambda h) - 1 (theta below about h), and the clamp keeps the guarantee then.
+`slack_budget`: the same with s = Theta - |z| (= -Y of (28)/(38)) itself, without the factor |e|.
+That is not the slack of any Lyapunov decrease, so Girard's argument does not apply to it; it is
+a budget that the time spent below the threshold fills and the time above it drains
+(docs/compare.md says what carries over and what does not).
+
+Both fire only where the static trigger would (while eta >= 0: s < 0 needs Y > 0), and a larger
+theta brings them closer to it. At the sample rate the rule is checked at t_k with eta(t_k); then
+eta is carried to t_k + h exactly for s held over the period (a zero-order hold), with |z| taken
+after the check (0 if it fired, as z restarts at an event):
+
+    eta(t_k + h) = exp(-lambda h) eta(t_k) + (1 - exp(-lambda h)) / lambda * s
+
+and kept >= 0 (held over h it could go negative only if lambda theta < exp(lambda h) - 1).
 eta(0) = 0.
 """
 
@@ -31,6 +41,8 @@ from etc_cosim.core.triggers.paper import excess
 
 @dataclass(frozen=True)
 class DynamicParams:
+    """The parameters of `dynamic` and of `slack_budget` (each reads its own table)."""
+
     rho_p: Gain = (0.1, 0.4)    # the paper's threshold it is built on
     rho_nu: Gain = (0.1, 0.4)
     lambda_: Gain = 1.0         # [1/s] (the scenario's key is `lambda`)
@@ -61,12 +73,23 @@ class Dynamic:
         self.gain = -math.expm1(-lambda_ * period_s) / lambda_  # (1 - exp(-lambda h)) / lambda
         self.eta = 0.0
 
+    def slack(self, e: float, z: float, part: float) -> float:
+        """|e| (Theta - |z|), Theta - |z| computed as -Y of (28)/(38) with the operations of the
+        static trigger, so that this one fires only where that one does, to the last bit."""
+        return abs(e) * -excess(z, part, self.rho, self.k_0)
+
     def fire(self, e: float, y: float, z: float, part: float, force: bool) -> bool:
-        # Theta - |z| is -Y of (28)/(38), computed as the static trigger computes Y, so this one
-        # fires only where that one does (while eta >= 0), to the last bit
-        margin = -excess(z, part, self.rho, self.k_0)
-        fired = force or self.eta + self.theta * margin < 0.0
+        s = self.slack(e, z, part)
+        fired = force or self.eta + self.theta * s < 0.0
         if fired:
-            margin = -excess(0.0, part, self.rho, self.k_0)   # z = 0 right after the event
-        self.eta = max(0.0, self.decay * self.eta + self.gain * margin)
+            s = self.slack(e, 0.0, part)            # z = 0 right after the event
+        self.eta = max(0.0, self.decay * self.eta + self.gain * s)
         return fired
+
+
+class SlackBudget(Dynamic):
+    """`slack_budget`: eta driven by the threshold's slack Theta - |z| (= -Y), not the Lyapunov
+    slack; the rule that was called `dynamic` before Girard's was."""
+
+    def slack(self, e: float, z: float, part: float) -> float:
+        return -excess(z, part, self.rho, self.k_0)
