@@ -1,6 +1,7 @@
 """Properties of the trigger policies on random signals: the dynamic triggers (Girard's on the
-Lyapunov slack, and the slack budget) never fire before the static one with the same threshold; periodic N fires exactly ceil(samples / N) times per
-joint; the default sensor is, decision for decision, the paper's (28)/(38) as first written."""
+Lyapunov slack, and the slack budget) never fire before the static one with the same threshold;
+periodic N fires exactly ceil(samples / N) times per joint; the default sensor is, decision for
+decision, the paper's (28)/(38) as first written."""
 
 from __future__ import annotations
 
