@@ -62,6 +62,7 @@ nav:
       - The equations: equations.md
   - Studies:
       - Triggers, laws, ablations: compare.md
+      - The dynamic trigger: dynamic.md
       - Impairments and faults: faults.md
       - Sweeps and Monte Carlo: studies.md
       - Any arm: robots.md

@@ -37,7 +37,8 @@ def evaluate(sc: Scenario, k_nu: float | None = None, run: bool = True) -> dict[
     a2, b2 = eq.loop_coefficients(rho_nu, k[5], k[6], m, n)
     a3, b3, t_s = eq.theorem2(a1, b1, a2, b2, m, n)
     factor = 2 * n / (n - m)
-    # the other reading of min_d((1 - rho_d) k_d): the smallest rho with the smallest gain
+    # the other reading of min_d((1 - rho_d) k_d): the smallest rho with the smallest gain, an
+    # optimistic one (the proof's minimum over the joints is taken at the largest rho)
     lo = [(min(r),) * n_j for r in (rho_p, rho_nu)]
     la1, lb1 = eq.loop_coefficients(lo[0], k[1], k[2], m, n)
     la2, lb2 = eq.loop_coefficients(lo[1], k[5], k[6], m, n)
@@ -58,6 +59,10 @@ def evaluate(sc: Scenario, k_nu: float | None = None, run: bool = True) -> dict[
                   "alpha_from": "alpha1" if a1 <= a2 else "alpha2",
                   "beta_from": "beta1" if b1 <= b2 else "beta2",
                   "T_s_smallest_rho": t_s_other,
+                  # (48) without its factor 2n/(n-m), and the k_nu that then gives the printed T_es
+                  "T_s_without_factor": t_s / factor,
+                  "k_nu_for_printed": (c_e / (PRINTED_T_ES_S - t_s / factor)
+                                       if PRINTED_T_ES_S > t_s / factor else None),
                   "T_es": None if t_e is None else t_e + t_s,
                   "printed_T_es_s": PRINTED_T_ES_S},
         "period_s": sc.run.period_s,
@@ -162,11 +167,13 @@ def format_table(r: dict[str, Any]) -> str:
               f"{tot['factor']:g}/beta3 = {tot['beta_term_s']:.1f} s; alpha1 = "
               f"{r['position']['alpha1']:.4g}, beta1 = {r['position']['beta1']:.4g}, alpha2 = "
               f"{r['velocity']['alpha2']:.4g}, beta2 = {r['velocity']['beta2']:.4g}",
-              f"  min_d((1 - rho_d) k_d) read with the smallest rho instead: T_s = "
-              f"{tot['T_s_smallest_rho']:.1f} s",
-              f"  printed: T_es <= {tot['printed_T_es_s']:g} s; T_es >= T_s > "
-              f"{min(tot['T_s'], tot['T_s_smallest_rho']):.0f} s in both readings, for any "
-              "k_nu > 0"]
+              f"  min_d((1 - rho_d) k_d) read with the smallest rho instead (optimistic: the "
+              f"proof's minimum is at the largest rho): T_s = {tot['T_s_smallest_rho']:.1f} s",
+              f"  without the factor {tot['factor']:g} = 2n/(n-m): T_s = "
+              f"{tot['T_s_without_factor']:.1f} s"
+              + (f", and the printed T_es <= {tot['printed_T_es_s']:g} s follows with k_nu = "
+                 f"{tot['k_nu_for_printed']:.3g}" if tot["k_nu_for_printed"] else
+                 f", still above the printed T_es <= {tot['printed_T_es_s']:g} s")]
     if meas:
         n = r["joints"]
         lines += ["", f"{'inter-event time (49)-(55)':38}"

@@ -112,6 +112,10 @@ def test_the_section_4_bounds_evaluate_literally_to_2652_s_or_1768_s_not_674():
     assert tot["T_s_smallest_rho"] == pytest.approx(1767.7, abs=0.1)
     assert tot["alpha_term_s"] + tot["beta_term_s"] == pytest.approx(tot["T_s"])
     assert min(tot["T_s"], tot["T_s_smallest_rho"]) > tot["printed_T_es_s"] == 674.0
+    # (48) without 2n/(n-m) = 6.5: (370.8 + 37.1) s; 674 s = 14 / k_nu + 407.9 s
+    assert tot["T_s_without_factor"] == pytest.approx(2651.5 / 6.5, abs=0.02)
+    assert tot["T_s_without_factor"] == pytest.approx(407.9, abs=0.05)
+    assert tot["k_nu_for_printed"] == pytest.approx(14.0 / (674.0 - 407.93), rel=1e-3)
     assert r["observer"]["bound_s"] is None and tot["T_es"] is None
     with_k = bounds_cmd.evaluate(config.load(), k_nu=2.0, run=False)
     assert with_k["total"]["T_es"] == pytest.approx(7.0 + tot["T_s"])
@@ -120,7 +124,8 @@ def test_the_section_4_bounds_evaluate_literally_to_2652_s_or_1768_s_not_674():
 def test_the_bound_table_names_every_equation():
     text = bounds_cmd.format_table(bounds_cmd.evaluate(config.load(), run=False))
     for eqn in ("(9), (21)", "(33), (11)", "(44), (11)", "(47)-(48)", "14/k_nu", "2652",
-                "1767.7", "674"):
+                "1767.7", "674", "optimistic", "without the factor 6.5 = 2n/(n-m): T_s = 407.9 s",
+                "k_nu = 0.0526"):
         assert eqn in text, eqn
 
 
