@@ -22,6 +22,7 @@ from tests.helpers import CLI, cli
 
 GRID = ["--loss", "0,0.3", "--delay-ms", "0,4", "--seeds", "2", "--set", "run.duration_s=1.5"]
 TIMING = {"wall_s", "worker"}   # where and how fast: not figures
+ON_LOCAL = pytest.mark.xdist_group("batch-local")   # the tests of `local`: it runs once
 
 
 def rows(folder: Path) -> dict[str, dict]:
@@ -93,6 +94,7 @@ def local(tmp_path_factory) -> dict[str, dict]:
     return rows(out)
 
 
+@ON_LOCAL
 def test_a_sweep_on_a_dask_cluster_gives_exactly_the_rows_of_the_local_run(tmp_path, local,
                                                                            dask_cluster):
     res = cli("sweep", *GRID, "--out", str(tmp_path), "--scheduler", dask_cluster.address)
@@ -101,6 +103,7 @@ def test_a_sweep_on_a_dask_cluster_gives_exactly_the_rows_of_the_local_run(tmp_p
     assert workers(tmp_path) == {"w0", "w1"}          # both of that cluster's workers ran cells
 
 
+@ON_LOCAL
 def test_the_scheduler_address_may_come_from_the_environment(tmp_path, local, dask_cluster):
     env = {**os.environ, "DASK_SCHEDULER_ADDRESS": dask_cluster.address}
     res = subprocess.run([*CLI, "sweep", *GRID, "--out", str(tmp_path)], env=env,
@@ -119,6 +122,7 @@ def _wait_rows(folder: Path, n: int, proc: subprocess.Popen, timeout_s: float = 
         time.sleep(0.05)
 
 
+@ON_LOCAL
 def test_a_worker_killed_mid_sweep_costs_only_its_cells(tmp_path, local, dask_cluster):
     grid = [*GRID[:-1], "run.duration_s=3"]          # long enough to be caught mid-run
     proc = subprocess.Popen([*CLI, "sweep", *grid, "--out", str(tmp_path), "--scheduler",
@@ -140,6 +144,7 @@ def test_a_worker_killed_mid_sweep_costs_only_its_cells(tmp_path, local, dask_cl
     _same(rows(tmp_path), rows(reference))
 
 
+@ON_LOCAL
 def test_an_interrupted_sweep_started_again_computes_only_the_missing_runs(tmp_path, local):
     # a test run in the background (`cmd &`) starts with SIGINT ignored, and so would the
     # sweep, which must then (like any command) not react to it: give it a terminal's default
@@ -175,7 +180,7 @@ def test_an_unreachable_scheduler_fails_fast_naming_its_address(tmp_path):
     assert time.monotonic() - t0 < 15
 
 
-def test_a_folder_of_another_study_is_refused_not_mixed_in(tmp_path, local):
+def test_a_folder_of_another_study_is_refused_not_mixed_in(tmp_path):
     cli("sweep", "--loss", "0", "--delay-ms", "0", "--set", "run.duration_s=0.5", "--out",
         str(tmp_path))
     res = cli("sweep", "--loss", "0", "--delay-ms", "0", "--set", "run.duration_s=0.6",

@@ -22,6 +22,8 @@ from etc_cosim.shell.launch import free_port
 from etc_cosim.shell.reference import run_memory
 from tests.helpers import CLI, assert_bitwise_equal, counters, wait_for_samples
 
+pytestmark = pytest.mark.xdist_group("failover")   # its module fixtures: once, on one worker
+
 DURATION = "6"
 
 

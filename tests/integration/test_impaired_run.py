@@ -14,6 +14,7 @@ IMPAIRED = ["impair.seed=11", "impair.sample.loss=0.2", "impair.sample.duplicate
             "impair.sample.delay_ms=1", "impair.command.jitter_ms=4",
             "impair.command.burst_p=0.05", "impair.command.burst_r=0.4",
             "impair.command.duplicate=0.05"]
+ON_IMPAIRED = pytest.mark.xdist_group("impaired")   # the tests of `impaired`: it runs once
 
 
 @pytest.fixture(scope="module")
@@ -21,17 +22,20 @@ def impaired():
     return run_memory(config.load(None, [*IMPAIRED, "run.duration_s=5"]))
 
 
+@ON_IMPAIRED
 def test_the_same_impaired_scenario_twice_gives_identical_traces(impaired):
     again = run_memory(config.load(None, [*IMPAIRED, "run.duration_s=5"]))
     assert_bitwise_equal(impaired.trace, again.trace)
     assert counters(impaired.report) == counters(again.report)
 
 
+@ON_IMPAIRED
 def test_a_different_seed_gives_a_different_run(impaired):
     other = run_memory(config.load(None, [*IMPAIRED, "run.duration_s=5", "impair.seed=12"]))
     assert not (other.trace["tau"] == impaired.trace["tau"]).all()
 
 
+@ON_IMPAIRED
 def test_the_ledger_matches_an_independent_replay_of_the_impairments(impaired):
     """Loss and duplication are keyed decisions per (link, joint, seq): a fresh model of each
     link, asked about every message that was sent, predicts the ledger."""
@@ -61,6 +65,7 @@ def test_the_ledger_matches_an_independent_replay_of_the_impairments(impaired):
     assert rep["plant"]["late_commands"] > 0
 
 
+@ON_IMPAIRED
 def test_loss_and_delay_cost_tracking_but_the_run_completes(impaired):
     clean = run_memory(config.load(None, ["run.duration_s=5"]))
     assert len(impaired.trace["t"]) == len(clean.trace["t"]) == 5000

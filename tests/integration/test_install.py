@@ -35,6 +35,7 @@ print(json.dumps({"bare": {n: iu.find_spec(n) is not None for n in BARE},
 """
 
 
+@pytest.mark.xdist_group("install")   # one at a time: both build in the tree (build/, egg-info)
 @pytest.mark.parametrize("editable", [False, True], ids=["pip install .", "pip install -e ."])
 def test_the_install_holds_one_top_level_package(tmp_path, editable):
     env_dir = tmp_path / "venv"

@@ -18,6 +18,8 @@ from etc_cosim import config
 from etc_cosim.shell.reference import run_memory
 from tests.helpers import assert_bitwise_equal, cli, load_run
 
+pytestmark = pytest.mark.xdist_group("monitor")   # its module fixtures: once, on one worker
+
 H_NS = 1_000_000     # the scenario's period, 1 ms, in the sim_time timeline's nanoseconds
 LINKS = ("measurement", "estimate", "sample", "command")
 

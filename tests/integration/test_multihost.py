@@ -37,11 +37,12 @@ DURATION = "3"
 # Only Linux has network namespaces, and only root may create them. As root on Linux (CI runs
 # as root) nothing excuses this test: a missing `ip` or a refused namespace fails it.
 IS_LINUX = sys.platform == "linux"
-pytestmark = pytest.mark.skipif(
+pytestmark = [pytest.mark.skipif(
     not IS_LINUX or os.geteuid() != 0,
     reason=("needs Linux network namespaces" if not IS_LINUX else
             f"needs root to create network namespaces (running as uid {os.geteuid()}); "
-            "as root, as in CI, it runs and cannot skip"))
+            "as root, as in CI, it runs and cannot skip")),
+    pytest.mark.xdist_group("multihost")]   # its module fixtures: once, on one worker
 
 
 def _ip(*args: str) -> None:

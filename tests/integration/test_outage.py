@@ -11,6 +11,8 @@ from etc_cosim import config
 from etc_cosim.shell.reference import run_memory
 from tests.helpers import assert_bitwise_equal, cli, counters, load_run
 
+pytestmark = pytest.mark.xdist_group("outage")   # its module fixtures: once, on one worker
+
 AWAY = "faults.controller_away_s=[5, 35]"     # 30 s of a 40 s run
 
 

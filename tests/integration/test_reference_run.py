@@ -12,6 +12,8 @@ from etc_cosim.shell import wiring
 from etc_cosim.shell.launch import ETC_COSIM
 from etc_cosim.shell.reference import run_memory
 
+pytestmark = pytest.mark.xdist_group("reference_run")   # its module fixtures: once, on one worker
+
 
 @pytest.fixture(scope="module")
 def paper():

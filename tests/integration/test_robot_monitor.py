@@ -12,6 +12,8 @@ import pytest
 
 from tests.helpers import cli, load_run
 
+pytestmark = pytest.mark.xdist_group("robot_monitor")   # its module fixtures: once, on one worker
+
 pa = pytest.importorskip("etc_cosim.core.pinocchio_arm")   # the robots extra
 rr_chunk = pytest.importorskip("rerun.chunk")
 Rotation = pytest.importorskip("scipy.spatial.transform").Rotation

@@ -18,6 +18,8 @@ from etc_cosim.security import certs
 from etc_cosim.shell.launch import free_port
 from tests.helpers import CLI, cli, load_run, log_problems
 
+pytestmark = pytest.mark.xdist_group("router_log")   # its module fixtures: once, on one worker
+
 
 def _run_with_router(tmp: Path, secure: Path | None, extra: list[str]) -> str:
     """`etc-cosim run` against a router of our own; the router's whole log."""

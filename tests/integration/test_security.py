@@ -35,6 +35,8 @@ from etc_cosim.wire.schema import Codec, encode_report
 from etc_cosim.wire.transport import NetConfig, TransportError, open_session
 from tests.helpers import CLI, assert_bitwise_equal, cli, counters, load_run
 
+pytestmark = pytest.mark.xdist_group("security")   # its module fixtures: once, on one worker
+
 
 @pytest.fixture(scope="module")
 def pki(tmp_path_factory) -> Path:
