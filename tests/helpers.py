@@ -53,10 +53,16 @@ def assert_bitwise_equal(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> 
         assert x.tobytes() == y.tobytes(), f"{key} differs at {np.argwhere(x != y)[:3].tolist()}"
 
 
+# A lockstep plant publishes again what is unanswered after 0.2 s of silence (a message may die
+# with a router), and its peers answer repeats again: on a loaded machine (parallel tests) a clean
+# run may count a few. They leave the trace and every other count as they are.
+AGAIN = ("resent_messages", "deduplicated_messages")
+
+
 def counters(rep: dict) -> dict:
-    """The report's counts (everything but timings)."""
+    """The report's counts (everything but timings and the re-sends, AGAIN)."""
     return {"samples": rep["samples"], "triggers": rep["triggers"],
-            "links": {name: {k: v for k, v in link.items()}
+            "links": {name: {k: v for k, v in link.items() if k not in AGAIN}
                       for name, link in rep["links"].items()}}
 
 

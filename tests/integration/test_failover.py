@@ -99,15 +99,7 @@ def test_a_secure_run_survives_the_kill_of_a_router_bit_for_bit(tmp_path, pki, r
     print(f"router {killed} killed: re-sent {resent}")
     if killed == 0:   # every sample crosses the plant's router: something is always in flight
         assert sum(resent.values()) > 0, "what died with the router was published again"
-    mine = counters(rep)
-    for link in mine["links"].values():          # the re-sends are counted apart
-        for k in ("resent_messages", "deduplicated_messages"):
-            link.pop(k)
-    ref = counters(memory.report)
-    for link in ref["links"].values():
-        for k in ("resent_messages", "deduplicated_messages"):
-            link.pop(k)
-    assert mine == ref
+    assert counters(rep) == counters(memory.report)   # the re-sends are counted apart
 
 
 class _Endpoint:

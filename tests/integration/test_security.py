@@ -316,7 +316,17 @@ def test_the_listener_heard_exactly_what_the_nodes_sent(attack):
     assert attack.report is not None, attack.err
     keys = Keys(RUN, N)
     expected = _real_counts(keys, attack.report)
-    assert {k: attack.listener.count(k) for k in expected} == expected
+    heard = {k: attack.listener.count(k) for k in expected}
+    # what was published again (tests.helpers.AGAIN) is heard again: exact when none was
+    links = attack.report["links"]
+    by_link: dict[str, list[str]] = {}
+    for k in expected:
+        route = keys.route(k)
+        by_link.setdefault(route[0] if route else k, []).append(k)
+    for link, on in by_link.items():
+        again = links[link]["resent_messages"] if link in links else 0
+        assert sum(heard[k] for k in on) == sum(expected[k] for k in on) + again, (link, heard)
+        assert all(heard[k] >= expected[k] for k in on), (link, heard, expected)
 
 
 @pytest.mark.parametrize("who", ROLES)

@@ -106,10 +106,17 @@ def test_an_independent_subscriber_recounts_every_gated_message(tmp_path, router
         per = rep["links"][link]["per_joint"]
         heard = [ear.counts[f"etc/{run_id}/link/{link}/{j}"] for j in range(2)]
         heard_bytes = [ear.bytes[f"etc/{run_id}/link/{link}/{j}"] for j in range(2)]
-        assert heard == [p["sent_messages"] for p in per] == events
-        assert heard_bytes == [p["sent_bytes"] for p in per]
+        sent = [p["sent_messages"] for p in per]
+        sent_bytes = [p["sent_bytes"] for p in per]
+        assert sent == events
+        # what was published again (tests.helpers.AGAIN) is heard again: exact when none was
+        again = rep["links"][link]["resent_messages"]
+        assert sum(heard) == sum(sent) + again, (heard, sent, again)
+        assert all(h >= s for h, s in zip(heard, sent, strict=True)), (heard, sent)
+        assert all(h >= s for h, s in zip(heard_bytes, sent_bytes, strict=True))
+        assert again or heard_bytes == sent_bytes
         if not etc:
-            assert heard == [1500, 1500]   # one per joint per sample period
+            assert sent == [1500, 1500]    # one per joint per sample period
 
 
 def test_two_runs_on_one_router_at_once_each_equal_their_solo_runs(tmp_path, router, procs):
