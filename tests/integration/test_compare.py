@@ -12,15 +12,12 @@ import pytest
 from etc_cosim import config
 from etc_cosim.shell.reference import run_memory
 from tests.helpers import assert_bitwise_equal, cli
+from tests.integration.conftest import ON_PAPER
 
 SCENARIOS = "scenarios"
 
 
-@pytest.fixture(scope="module")
-def paper():
-    return run_memory(config.load())
-
-
+@ON_PAPER
 def test_the_dynamic_trigger_sends_no_more_than_the_papers_and_tracks_to_1e_3_rad(paper):
     dyn = run_memory(config.load(f"{SCENARIOS}/compare.toml", ["trigger.kind=dynamic"]))
     for link in ("sample", "command"):
@@ -30,12 +27,22 @@ def test_the_dynamic_trigger_sends_no_more_than_the_papers_and_tracks_to_1e_3_ra
     assert not np.array_equal(dyn.trace["etm_p"], paper.trace["etm_p"])   # another policy ran
 
 
-def test_periodic_1_is_the_no_etc_scenario_bit_for_bit():
+def _periodic_1_is_no_etc(duration_s: float) -> None:
+    sets = [f"run.duration_s={duration_s}"]
     periodic = run_memory(config.load(None, ["trigger.kind=periodic",
-                                             "trigger.period_samples=1"]))
-    no_etc = run_memory(config.load(f"{SCENARIOS}/paper-no-etc.toml"))
+                                             "trigger.period_samples=1", *sets]))
+    no_etc = run_memory(config.load(f"{SCENARIOS}/paper-no-etc.toml", sets))
     assert_bitwise_equal(periodic.trace, no_etc.trace)
     assert periodic.report["links"] == no_etc.report["links"]
+
+
+def test_periodic_1_is_the_no_etc_scenario_bit_for_bit():
+    _periodic_1_is_no_etc(5.0)     # every sample sent from the first: 5 s show it as well as 40
+
+
+@pytest.mark.slow
+def test_periodic_1_is_the_no_etc_scenario_bit_for_bit_over_the_full_40_s():
+    _periodic_1_is_no_etc(40.0)
 
 
 VARIANTS = {

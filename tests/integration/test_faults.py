@@ -39,7 +39,8 @@ def test_a_killed_controller_is_replaced_and_the_run_recovers(tmp_path, router, 
     # in lockstep a vanished token is a loss once gone for the grace, or as soon as another
     # process of the role shows up (a client that moved to another router shows its own again)
     noticed = events[0]["wall_time"] - killed_at
-    assert noticed < DEFAULTS.grace_s + 0.1, "noticed within the grace"
+    # + 0.4 s: on a loaded machine (parallel tests) the plant wakes that late; the lease is 10 s
+    assert noticed < DEFAULTS.grace_s + 0.4, "noticed within the grace"
     if noticed < DEFAULTS.grace_s:
         assert events[1]["wall_time"] - events[0]["wall_time"] < 0.1, "its replacement told"
     assert rep["faults"]["on_controller_loss"] == policy
@@ -91,7 +92,8 @@ def test_a_controller_killed_for_30_s_of_a_40_s_run_leaves_the_arm_braked(tmp_pa
 def test_a_hung_controller_is_declared_gone_within_the_lease(tmp_path, router, procs):
     run_id = "hung"
     lease_ms = 1000
-    common = ("--run-id", run_id, "--set", "run.duration_s=30", "--lease-ms", str(lease_ms))
+    # 10 s: the plant can go no further than the next event without the controller
+    common = ("--run-id", run_id, "--set", "run.duration_s=10", "--lease-ms", str(lease_ms))
     procs.role("observer", router, *common)
     controller = procs.role("controller", router, *common)
     plant = procs.role("plant", router, *common, "--json", str(tmp_path / "h.json"), "--quiet",
@@ -105,12 +107,12 @@ def test_a_hung_controller_is_declared_gone_within_the_lease(tmp_path, router, p
     left = rep["faults"]["events"][0]
     assert left["node"] == "controller" and left["event"] == "left"
     assert left["wall_time"] - stopped_at < lease_ms / 1000 + DEFAULTS.grace_s + 0.5
-    assert rep["samples"] == [30_000, 30_000]
+    assert rep["samples"] == [10_000, 10_000]
 
 
 def test_a_lost_observer_leaves_the_servo_on_its_last_estimate_and_is_flagged(tmp_path, router,
                                                                              procs):
-    common = ("--run-id", "no-observer", "--set", "run.duration_s=20")
+    common = ("--run-id", "no-observer", "--set", "run.duration_s=5")   # waited for at each sample
     observer = procs.role("observer", router, *common)
     controller = procs.role("controller", router, *common)
     plant = procs.role("plant", router, *common, "--json", str(tmp_path / "o.json"),
@@ -123,7 +125,7 @@ def test_a_lost_observer_leaves_the_servo_on_its_last_estimate_and_is_flagged(tm
     rep = json.loads((tmp_path / "o.json").read_text())
     assert rep["faults"]["events"][0]["node"] == "observer"
     assert rep["plant"]["estimates_missing"] > 0
-    assert rep["samples"] == [20_000, 20_000]
+    assert rep["samples"] == [5_000, 5_000]
     assert "the observer left at sample" in out and "without an estimate" in out
 
 

@@ -36,7 +36,9 @@ def test_the_brake_holds_the_arm_within_0_05_rad_for_30_s_and_the_run_converges_
 
 @pytest.mark.parametrize("policy", ["hold", "gravity"])
 def test_the_other_policies_do_not_hold_the_arm(brake, policy):
-    other = run_memory(config.load(None, [AWAY, f'control.on_controller_loss="{policy}"']))
+    # the first 3 s of the outage: they drift 0.96 and 0.51 rad (0.34 and 0.15 within 1 s)
+    other = run_memory(config.load(None, [AWAY, f'control.on_controller_loss="{policy}"',
+                                          "run.duration_s=8"]))
     drift = np.abs(other.trace["q"][5000:35000] - other.trace["q"][5000]).max()
     assert drift > 10 * max(brake.report["plant"]["brake_max_abs_hold_error"])
 

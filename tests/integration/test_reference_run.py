@@ -11,13 +11,9 @@ from etc_cosim.core.laws import phi, trigger
 from etc_cosim.shell import wiring
 from etc_cosim.shell.launch import ETC_COSIM
 from etc_cosim.shell.reference import run_memory
+from tests.integration.conftest import ON_PAPER
 
-pytestmark = pytest.mark.xdist_group("reference_run")   # its module fixtures: once, on one worker
-
-
-@pytest.fixture(scope="module")
-def paper():
-    return run_memory(config.load())
+pytestmark = ON_PAPER   # with `paper` (conftest) and `no_etc`: once, on one worker
 
 
 @pytest.fixture(scope="module")

@@ -23,13 +23,14 @@ SCENARIOS = Path(__file__).parents[2] / "scenarios"
 PANDA = SCENARIOS / "panda.toml"
 
 
-def test_the_pinocchio_model_of_the_papers_arm_runs_like_the_closed_form():
+def _pinocchio_like_closed_form(duration_s: float | None) -> None:
     """Same scenario, the arm built in code for Pinocchio. Its terms differ from the closed
     form's by rounding (1e-16), and the triggers amplify that: the event sequences are the same
     sample for sample for the first 13.5 s, then single events shift. Over the 40 s: events
     within 5 % (measured 2.6 % and 3.5 % at worst), final |e_p| within 5e-6 rad (2.1e-6)."""
-    closed = run_memory(config.load())
-    chain = run_memory(config.load(None, ["arm.model=chain"]))
+    sets = [] if duration_s is None else [f"run.duration_s={duration_s}"]
+    closed = run_memory(config.load(None, sets))
+    chain = run_memory(config.load(None, ["arm.model=chain", *sets]))
     assert chain.report["arm"]["model"] == "chain" and closed.report["arm"]["model"] == "two_link"
     first_10_s = slice(0, 10_000)
     for flags in ("etm_p", "etm_nu"):
@@ -44,15 +45,42 @@ def test_the_pinocchio_model_of_the_papers_arm_runs_like_the_closed_form():
         assert abs(a - b) <= 5e-6
 
 
-@pytest.mark.parametrize(("name", "joints"), [("panda.toml", 7), ("ur5.toml", 6),
-                                              ("chain3.toml", 3)])
+def test_the_pinocchio_model_of_the_papers_arm_runs_like_the_closed_form_for_10_s():
+    _pinocchio_like_closed_form(10.0)   # the stretch where the two agree sample for sample
+
+
+@pytest.mark.slow
+def test_the_pinocchio_model_of_the_papers_arm_runs_like_the_closed_form():
+    _pinocchio_like_closed_form(None)   # the scenario's 40 s
+
+
+SHIPPED = [("panda.toml", 7), ("ur5.toml", 6), ("chain3.toml", 3)]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "joints"), SHIPPED)
 def test_every_shipped_arm_converges_with_etc_on(name, joints):
-    """|e_p| at the end <= 1e-3 rad on every joint, the triggers saving most messages."""
+    """|e_p| at the end (40 s) <= 1e-3 rad on every joint, the triggers saving most messages.
+    Slow: the 6- and 7-joint arms reach 1e-3 only after about 30 s (1.4e-3 and 2.1e-3 at
+    30 s), and a 40 s run of theirs takes half a minute or more on two cores."""
     sc = config.load(SCENARIOS / name)
     assert sc.trigger.etc
     rep = run_memory(sc).report
     assert len(rep["arm"]["joints"]) == joints
     assert max(rep["tracking"]["abs_e_p_final"]) <= 1e-3, rep["tracking"]["abs_e_p_final"]
+    assert min(rep["links"]["sample"]["saved_messages_pct"],
+               rep["links"]["command"]["saved_messages_pct"]) >= 95.0
+
+
+@pytest.mark.parametrize(("name", "joints"), SHIPPED)
+def test_every_shipped_arm_closes_in_on_its_trajectory_within_5_s_with_etc_on(name, joints):
+    """The first 5 s of each shipped arm, started 0.1 rad off on every joint: |e_p| at 5 s
+    below 0.05 rad (measured 0.026, 0.025 and 0.004), the triggers already saving 95 %."""
+    sc = config.load(SCENARIOS / name, ["run.duration_s=5"])
+    assert sc.trigger.etc
+    rep = run_memory(sc).report
+    assert len(rep["arm"]["joints"]) == joints
+    assert max(rep["tracking"]["abs_e_p_final"]) <= 0.05, rep["tracking"]["abs_e_p_final"]
     assert min(rep["links"]["sample"]["saved_messages_pct"],
                rep["links"]["command"]["saved_messages_pct"]) >= 95.0
 
