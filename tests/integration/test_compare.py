@@ -37,7 +37,7 @@ def _periodic_1_is_no_etc(duration_s: float) -> None:
 
 
 def test_periodic_1_is_the_no_etc_scenario_bit_for_bit():
-    _periodic_1_is_no_etc(5.0)     # every sample sent from the first: 5 s show it as well as 40
+    _periodic_1_is_no_etc(3.0)     # every sample sent from the first: 3 s show it as well as 40
 
 
 @pytest.mark.slow

@@ -18,7 +18,8 @@ from tests.helpers import wait_for_samples
 @pytest.mark.parametrize("policy", ["brake", "hold", "gravity"])
 def test_a_killed_controller_is_replaced_and_the_run_recovers(tmp_path, router, procs, policy):
     run_id = f"kill-{policy}"
-    common = ("--run-id", run_id, "--set", "run.duration_s=30",
+    # 12 s: the replacement was back within 2,100 samples at a load of 20 on two cores
+    common = ("--run-id", run_id, "--set", "run.duration_s=12",
               "--set", f'control.on_controller_loss="{policy}"')
     observer = procs.role("observer", router, *common)
     first = procs.role("controller", router, *common)
@@ -46,7 +47,7 @@ def test_a_killed_controller_is_replaced_and_the_run_recovers(tmp_path, router, 
     assert rep["faults"]["on_controller_loss"] == policy
     assert rep["plant"]["outage_samples"] > 0
     assert "the controller left at sample" in out and "came back" in out
-    assert rep["samples"] == [30_000, 30_000], "the run completes"
+    assert rep["samples"] == [12_000, 12_000], "the run completes"
     with np.load(tmp_path / "k.npz") as data:
         e_p = np.abs(data["e_p"])
     back = events[1]["sample"]

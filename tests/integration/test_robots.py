@@ -45,8 +45,8 @@ def _pinocchio_like_closed_form(duration_s: float | None) -> None:
         assert abs(a - b) <= 5e-6
 
 
-def test_the_pinocchio_model_of_the_papers_arm_runs_like_the_closed_form_for_10_s():
-    _pinocchio_like_closed_form(10.0)   # the stretch where the two agree sample for sample
+def test_the_pinocchio_model_of_the_papers_arm_runs_like_the_closed_form_for_5_s():
+    _pinocchio_like_closed_form(5.0)   # within the stretch where the two agree sample for sample
 
 
 @pytest.mark.slow
