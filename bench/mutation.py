@@ -72,9 +72,8 @@ GROUPS: dict[str, Group] = {
     "nodes": Group(
         modules=("plant/node.py", "plant/trace.py", "observer/node.py", "controller/node.py",
                  "common/protocol.py"),
-        tests=("tests/unit/test_layers.py", "tests/unit/test_trace.py",
-               "tests/unit/test_sequence.py", "tests/unit/test_brake.py",
-               "tests/property/test_schema.py",
+        tests=("tests/unit/test_trace.py", "tests/unit/test_sequence.py",
+               "tests/unit/test_brake.py", "tests/property/test_schema.py",
                "tests/integration/test_reference_run.py", "tests/integration/test_faults.py",
                "tests/integration/test_impaired_run.py"),
         data=("scenarios",),
@@ -82,8 +81,7 @@ GROUPS: dict[str, Group] = {
     "wire": Group(
         modules=("common/wire",),
         tests=("tests/unit/test_inbox.py", "tests/unit/test_impair.py",
-               "tests/unit/test_sequence.py", "tests/unit/test_layers.py",
-               "tests/property/test_schema.py",
+               "tests/unit/test_sequence.py", "tests/property/test_schema.py",
                "tests/integration/test_fabric.py", "tests/integration/test_hot_link.py",
                "tests/integration/test_impaired_run.py"),
         data=("scenarios",),
