@@ -277,7 +277,7 @@ class Mutant:
     @property
     def function(self) -> str:
         name = self.key.rsplit(".", 1)[1].split("__mutmut_")[0]
-        return name[2:] if name.startswith("x_") else name[1:].replace("ǁ", ".")
+        return name[2:].replace("ǁ", ".")     # x_f for a function, xǁCǁm for a method
 
 
 def module_patterns(staged_file: str) -> list[str]:

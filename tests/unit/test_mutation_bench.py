@@ -1,0 +1,126 @@
+"""bench/mutation.py without running mutmut: the installed layout, the allow-list of equivalent
+mutants keyed by file and text (not line), the score, and refusals that name the value."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).parents[2]
+_spec = importlib.util.spec_from_file_location("bench_mutation", ROOT / "bench" / "mutation.py")
+assert _spec is not None and _spec.loader is not None
+mutation = importlib.util.module_from_spec(_spec)
+sys.modules["bench_mutation"] = mutation
+_spec.loader.exec_module(mutation)
+
+
+def test_repo_paths_map_to_the_installed_layout():
+    dirs = mutation.package_dirs()
+    assert mutation.staged("common/wire/inbox.py", dirs) == "etc_cosim/wire/inbox.py"
+    assert mutation.staged("plant/node.py", dirs) == "etc_cosim/plant/node.py"
+    assert mutation.staged("common/core", dirs) == "etc_cosim/core"
+    with pytest.raises(mutation.Refused, match=r"bench/x\.py"):
+        mutation.staged("bench/x.py", dirs)
+    files = mutation.source_files(dirs)
+    assert files["etc_cosim/observer/fxo.py"] == ROOT / "observer" / "fxo.py"
+    assert files["etc_cosim/__main__.py"] == ROOT / "common" / "__main__.py"
+
+
+def test_every_group_module_exists_and_lies_in_the_package():
+    dirs = mutation.package_dirs()
+    seen: dict[str, str] = {}
+    for name, group in mutation.GROUPS.items():
+        files = mutation.group_files(group, dirs)
+        assert files, name
+        for rel in files.values():
+            assert rel not in seen, f"{rel} in both {seen.get(rel)} and {name}"
+            seen[rel] = name
+        for t in group.tests:
+            assert (ROOT / t.split("::")[0]).exists(), t
+
+
+def test_module_patterns_select_one_module_not_its_neighbours():
+    import fnmatch
+    pats = mutation.module_patterns("etc_cosim/core/triggers/__init__.py")
+    assert any(fnmatch.fnmatch("etc_cosim.core.triggers.x_make__mutmut_1", p) for p in pats)
+    assert not any(fnmatch.fnmatch("etc_cosim.core.triggers.paper.x_f__mutmut_1", p)
+                   for p in pats)
+
+
+def _doc(tmp_path: Path, entries: str) -> Path:
+    doc = tmp_path / "testing.md"
+    doc.write_text(f"# T\n\n## Equivalent mutants\n\ntext\n\n```toml\n{entries}```\n\n## Next\n")
+    return doc
+
+
+def _survivor(line: int, removed: str, added: str, status: str = "survived"):
+    return mutation.Mutant("etc_cosim.wire.inbox.xǁInboxǁget__mutmut_13", "common/wire/inbox.py",
+                           line, status, [removed], [added])
+
+
+def test_an_allow_listed_survivor_is_equivalent_wherever_its_line_moved(tmp_path):
+    entries = mutation.allow_list(_doc(tmp_path, '''[[equivalent]]
+file = "common/wire/inbox.py"
+function = "Inbox.get"
+removed = "if left <= 0 or not bell.acquire(timeout=left):"
+added = "if left  <  0 or not bell.acquire(timeout=left):"
+reason = "why"
+'''))
+    assert len(entries) == 1
+    moved = _survivor(99, "if left <= 0 or not bell.acquire(timeout=left):",
+                      "if left < 0 or not bell.acquire(timeout=left):")
+    other = _survivor(52, "if left <= 0 or not bell.acquire(timeout=left):",
+                      "if left <= 1 or not bell.acquire(timeout=left):")
+    killed = _survivor(52, "if left <= 0 or not bell.acquire(timeout=left):",
+                       "if left < 0 or not bell.acquire(timeout=left):", status="killed")
+    mutation.mark_equivalents([moved, other, killed], entries)
+    assert (moved.status, moved.reason) == ("equivalent", "why")
+    assert other.status == "survived" and killed.status == "killed"
+    assert entries[0].used == 1
+
+
+def test_an_entry_for_another_function_does_not_match(tmp_path):
+    entries = mutation.allow_list(_doc(tmp_path, '''[[equivalent]]
+file = "common/wire/inbox.py"
+function = "Inbox.put"
+removed = "a"
+added = "b"
+reason = "why"
+'''))
+    m = _survivor(1, "a", "b")
+    mutation.mark_equivalents([m], entries)
+    assert m.status == "survived" and entries[0].used == 0
+
+
+def test_the_docs_allow_list_parses_and_names_real_files():
+    for e in mutation.allow_list():
+        assert (ROOT / e.file).is_file(), e.file
+        assert e.reason.strip() and e.removed.strip() != e.added.strip(), e
+
+
+def test_the_score_counts_timeouts_as_caught_and_leaves_equivalents_out():
+    c = Counter({"total": 10, "killed": 6, "timeout": 1, "survived": 1, "equivalent": 2})
+    assert mutation.score(c) == pytest.approx(100 * 7 / 8)
+    assert mutation.score(Counter({"total": 2, "not checked": 2})) is None
+    m = _survivor(3, "x", "y")
+    assert m.function == "Inbox.get"
+    assert mutation.counts([m, _survivor(4, "x", "z", "suspicious")])["survived"] == 2
+
+
+@pytest.mark.parametrize(("argv", "named"), [
+    (["--changed-since", "no-such-rev-xyz"], "no-such-rev-xyz"),
+    (["--group", "wire", "--module", "common/nothing.py"], "common/nothing.py"),
+])
+def test_bad_input_is_refused_naming_it(argv, named, capsys):
+    assert mutation.main([*argv, "--report-only"]) == 2
+    assert named in capsys.readouterr().err
+
+
+def test_a_bad_option_value_exits_2_naming_it(capsys):
+    with pytest.raises(SystemExit) as e:
+        mutation.main(["--max-children", "0"])
+    assert e.value.code == 2 and "--max-children" in capsys.readouterr().err
