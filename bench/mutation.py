@@ -235,6 +235,9 @@ def mutmut_config(group: Group, dirs: dict[str, str]) -> str:
         "timeout_multiplier": 15.0,
         "timeout_constant": 15.0,
         "use_git_change_detection": False,
+        # pytest and Zenoh's threads stay out of mutmut's own process: forked from it (its
+        # default) the workers inherit the sessions the stats run opened, and it crashed (SIGSEGV)
+        "process_isolation": "forkserver",
     }
     lines = ["", "[tool.mutmut]"] + [f"{k} = {json.dumps(v)}" for k, v in conf.items()]
     return "\n".join(lines) + "\n"
