@@ -308,7 +308,7 @@ def read_results(root: Path, repo_of: dict[str, str], keep: set[str]) -> list[Mu
             for key, code in data["exit_code_by_key"].items():
                 status = STATUS.get(code, "suspicious")
                 m = Mutant(key, module, (spans.get(key) or [0])[0], status)
-                if status not in ("killed", "timeout"):
+                if status in ("survived", "no tests", "suspicious"):
                     diff = get_diff_for_mutant(key, path=rel).splitlines()
                     m.removed = [d[1:].strip() for d in diff if d.startswith("-")
                                  and not d.startswith("---")]
@@ -459,6 +459,24 @@ def run_mutmut(root: Path, patterns: list[str], max_children: int, deadline: flo
     return proc.returncode, time.monotonic() - t0
 
 
+GENERATE = """
+import os
+from mutmut.__main__ import create_mutants
+from mutmut.configuration import get_mutants_dir
+from mutmut.utils.file_utils import copy_also_copy_files, copy_src_dir, setup_source_paths
+os.makedirs(get_mutants_dir(), exist_ok=True)
+copy_src_dir(); copy_also_copy_files(); setup_source_paths(); create_mutants(1)
+"""
+
+
+def generate(root: Path) -> None:
+    """Write the group's mutants (what `mutmut run` does first), running no test."""
+    res = subprocess.run([sys.executable, "-c", GENERATE], cwd=root, capture_output=True,
+                         text=True)
+    if res.returncode != 0:
+        raise RuntimeError(f"mutant generation failed in {root}:\n{res.stderr[-2000:]}")
+
+
 def default_work() -> Path:
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
     return base / "etc-cosim-mutation" / hashlib.sha1(str(REPO).encode()).hexdigest()[:10]
@@ -482,6 +500,8 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--fresh", action="store_true", help="forget the cached results first")
     ap.add_argument("--report-only", action="store_true",
                     help="print the cached results, run nothing")
+    ap.add_argument("--count-only", action="store_true",
+                    help="write the mutants and count them, run no test")
     ap.add_argument("--verbose", action="store_true", help="show mutmut's own output")
     args = ap.parse_args(argv)
     if args.max_children < 1:
@@ -530,7 +550,9 @@ def measure(args: argparse.Namespace) -> int:
         partial = keep != set(files.values())
         patterns = [p for s, r in files.items() if r in keep for p in module_patterns(s)]
         print(f"== {name}: {len(keep)} module(s), tests: {' '.join(group.tests)}", flush=True)
-        if not args.report_only:
+        if args.count_only:
+            generate(root)
+        elif not args.report_only:
             if deadline is not None and time.monotonic() > deadline:
                 print(f"   skipped: the budget of {args.budget_s:g} s is spent")
                 ok = False
