@@ -488,7 +488,8 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--group", action="append", choices=sorted(GROUPS),
                     help="a group to measure (repeatable; default: all)")
     ap.add_argument("--module", action="append", default=[],
-                    help="only this module of the chosen groups (repo path; repeatable)")
+                    help="only this module (repo path, file or folder) of the chosen groups;"
+                    " repeatable")
     ap.add_argument("--changed-since", metavar="REV",
                     help="only the modules changed since this git revision")
     ap.add_argument("--max-children", type=int, default=1, help="mutmut's workers (default 1)")
@@ -526,11 +527,13 @@ def measure(args: argparse.Namespace) -> int:
     changed = changed_since(args.changed_since) if args.changed_since else None
     entries = allow_list()
     deadline = time.monotonic() + args.budget_s if args.budget_s else None
-    wanted_modules = {m.rstrip("/") for m in args.module}
     all_files = {rel for n in names for rel in group_files(GROUPS[n], dirs).values()}
-    unknown = sorted(m for m in wanted_modules if m not in all_files)
-    if unknown:
-        raise Refused(f"--module {unknown[0]}: not a module of the groups {', '.join(names)}")
+    wanted_modules: set[str] = set()
+    for m in (m.rstrip("/") for m in args.module):     # a file, or a folder of them
+        inside = {f for f in all_files if f == m or f.startswith(m + "/")}
+        if not inside:
+            raise Refused(f"--module {m}: not a module of the groups {', '.join(names)}")
+        wanted_modules |= inside
 
     ok, below = True, []
     all_mutants: list[Mutant] = []

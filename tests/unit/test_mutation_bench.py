@@ -120,6 +120,15 @@ def test_bad_input_is_refused_naming_it(argv, named, capsys):
     assert named in capsys.readouterr().err
 
 
+def test_a_folder_selects_its_modules_and_only_the_measured_ones_are_reported(tmp_path, capsys):
+    # --report-only on an empty work folder: nothing measured, each module of the folder listed
+    argv = ["--group", "core", "--module", "common/core/triggers/", "--report-only",
+            "--work", str(tmp_path)]
+    assert mutation.main(argv) == 0
+    out = capsys.readouterr().out
+    assert "== core: 6 module(s)" in out
+
+
 def test_a_bad_option_value_exits_2_naming_it(capsys):
     with pytest.raises(SystemExit) as e:
         mutation.main(["--max-children", "0"])
