@@ -336,11 +336,11 @@ def norm(text: str) -> str:
 
 
 def allow_list(doc: Path = DOC) -> list[Equivalent]:
-    """The toml block under "## Equivalent mutants" in docs/testing.md."""
+    """The toml block under the heading "Equivalent mutants" in docs/testing.md."""
     if not doc.exists():
         return []
     text = doc.read_text()
-    part = re.search(r"^## Equivalent mutants\b(.*?)(?=^## |\Z)", text, re.M | re.S)
+    part = re.search(r"^#+ Equivalent mutants[^\n]*\n(.*?)(?=^#+ |\Z)", text, re.M | re.S)
     block = re.search(r"^```toml\n(.*?)^```", part.group(1), re.M | re.S) if part else None
     if block is None:
         return []

@@ -53,7 +53,8 @@ def test_module_patterns_select_one_module_not_its_neighbours():
 
 def _doc(tmp_path: Path, entries: str) -> Path:
     doc = tmp_path / "testing.md"
-    doc.write_text(f"# T\n\n## Equivalent mutants\n\ntext\n\n```toml\n{entries}```\n\n## Next\n")
+    doc.write_text(f"# T\n\n### Equivalent mutants\n\ntext\n\n```toml\n{entries}```\n\n## Next\n"
+                   "\n```toml\n[[equivalent]]\nfile = 'x'\n```\n")
     return doc
 
 
@@ -97,7 +98,9 @@ reason = "why"
 
 
 def test_the_docs_allow_list_parses_and_names_real_files():
-    for e in mutation.allow_list():
+    entries = mutation.allow_list()
+    assert entries, "docs/testing.md lists no equivalent mutant, or its block did not parse"
+    for e in entries:
         assert (ROOT / e.file).is_file(), e.file
         assert e.reason.strip() and e.removed.strip() != e.added.strip(), e
 
