@@ -43,7 +43,9 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 DOC = REPO / "docs" / "testing.md"
-MUTMUT = [sys.executable, "-m", "mutmut"]
+# mutmut's console script, run by this interpreter (under `python -m mutmut` its fork server
+# imports mutmut.__main__ a second time, which it warns about)
+MUTMUT = [sys.executable, "-c", "import sys; from mutmut.__main__ import cli; sys.exit(cli())"]
 
 
 @dataclass(frozen=True)
