@@ -27,6 +27,7 @@ since REV (`git diff REV`), for CI. Exit 0 when the run completed (and the score
 from __future__ import annotations
 
 import argparse
+import contextlib
 import hashlib
 import json
 import os
@@ -458,7 +459,28 @@ def run_mutmut(root: Path, patterns: list[str], max_children: int, deadline: flo
         raise
     finally:
         log.close()
+        leftovers(root)
     return proc.returncode, time.monotonic() - t0
+
+
+def leftovers(root: Path) -> list[int]:
+    """Kill what this run left behind: every process working in the stage (a worker whose mutmut
+    died, the router its test had started). Returns their pids."""
+    killed = []
+    for d in os.listdir("/proc"):
+        if not d.isdigit() or int(d) == os.getpid():
+            continue
+        try:
+            cwd = Path(os.readlink(f"/proc/{d}/cwd"))
+        except OSError:
+            continue
+        if cwd == root or root in cwd.parents:
+            with contextlib.suppress(OSError):
+                os.kill(int(d), signal.SIGKILL)
+                killed.append(int(d))
+    if killed:
+        print(f"   killed {len(killed)} process(es) left in {root}: {killed}")
+    return killed
 
 
 GENERATE = """

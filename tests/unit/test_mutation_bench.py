@@ -136,3 +136,20 @@ def test_a_bad_option_value_exits_2_naming_it(capsys):
     with pytest.raises(SystemExit) as e:
         mutation.main(["--max-children", "0"])
     assert e.value.code == 2 and "--max-children" in capsys.readouterr().err
+
+
+def test_processes_left_working_in_the_stage_are_killed_and_no_other(tmp_path):
+    import subprocess
+    stage = tmp_path / "wire"
+    (stage / "mutants").mkdir(parents=True)
+    sleep = [sys.executable, "-c", "import time; time.sleep(60)"]
+    inside = subprocess.Popen(sleep, cwd=stage / "mutants", start_new_session=True)
+    outside = subprocess.Popen(sleep, cwd=tmp_path)
+    try:
+        assert mutation.leftovers(stage) == [inside.pid]
+        assert inside.wait(10) == -9
+        assert outside.poll() is None
+    finally:
+        for p in (inside, outside):
+            p.kill()
+            p.wait()
