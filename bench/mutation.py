@@ -501,6 +501,23 @@ def generate(root: Path) -> None:
         raise RuntimeError(f"mutant generation failed in {root}:\n{res.stderr[-2000:]}")
 
 
+def checked(root: Path) -> int:
+    """How many of the stage's mutants have a verdict."""
+    n = 0
+    for meta in (root / "mutants").rglob("*.py.meta"):
+        codes = json.loads(meta.read_text())["exit_code_by_key"].values()
+        n += sum(c is not None and c != 2 for c in codes)
+    return n
+
+
+def stats_time(root: Path) -> str:
+    try:
+        t = json.loads((root / "mutants" / "mutmut-stats.json").read_text()).get("stats_time")
+    except (OSError, ValueError):
+        return "-"
+    return f"{t:.0f} s" if isinstance(t, int | float) else "-"
+
+
 def default_work() -> Path:
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
     return base / "etc-cosim-mutation" / hashlib.sha1(str(REPO).encode()).hexdigest()[:10]
@@ -584,10 +601,18 @@ def measure(args: argparse.Namespace) -> int:
                 print(f"   skipped: the budget of {args.budget_s:g} s is spent")
                 ok = False
                 continue
+            before = checked(root)
+            cpu0 = os.times()
             code, wall = run_mutmut(root, patterns if partial else [], args.max_children,
                                     deadline, args.verbose)
-            print(f"   mutmut run: {wall:.0f} s wall" + (", stopped by the budget" if code == -1
-                                                        else f", exit {code}"), flush=True)
+            cpu1 = os.times()
+            cpu = cpu1.children_user + cpu1.children_system - cpu0.children_user \
+                - cpu0.children_system
+            done = checked(root) - before
+            print(f"   mutmut run: {wall:.0f} s wall, {cpu:.0f} s CPU, {done} mutant(s) checked"
+                  + (f" ({wall / done:.1f} s each)" if done else "")
+                  + f", stats run {stats_time(root)} CPU"
+                  + (", stopped by the budget" if code == -1 else f", exit {code}"), flush=True)
             if code not in (0, -1):
                 ok = False
                 tail = (root / "mutmut.log").read_text(errors="replace")[-3000:]
