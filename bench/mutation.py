@@ -124,6 +124,8 @@ STAGE_CONFTEST = '''\
 import os
 import signal
 
+import pytest
+
 import etc_cosim
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -161,6 +163,45 @@ def _stopped_for_time(signum, _frame):
 
 
 signal.signal(signal.SIGXCPU, _stopped_for_time)
+
+# In the stats run, the processes a test starts write the mutated functions they call here
+# (sitecustomize.py), and the test is credited with them before mutmut files the test's hits.
+HITS = os.path.join(HERE, ".child-hits")
+os.makedirs(HITS, exist_ok=True)
+os.environ["ETC_COSIM_MUTATION_HITS"] = HITS
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_teardown(item, nextitem):
+    if os.environ.get("MUTANT_UNDER_TEST") != "stats":
+        return
+    from mutmut.state import state
+    for name in os.listdir(HITS):
+        path = os.path.join(HITS, name)
+        with open(path, encoding="utf-8") as f:
+            state()._stats.update(f.read().split())
+        os.unlink(path)
+'''
+
+# Imported first by every Python process whose PYTHONPATH holds the stage (the processes the
+# tests start): in the stats run it reports each mutated function the process calls.
+STAGE_SITECUSTOMIZE = '''\
+"""Written by bench/mutation.py: a process a test started tells mutmut's stats run what it ran."""
+import os
+
+if os.environ.get("MUTANT_UNDER_TEST") == "stats" and os.environ.get("ETC_COSIM_MUTATION_HITS"):
+    import mutmut.stats
+
+    _seen = set()
+    _file = os.path.join(os.environ["ETC_COSIM_MUTATION_HITS"], f"{os.getpid()}.hits")
+
+    def _record(name, caller=None):
+        if name not in _seen:
+            _seen.add(name)
+            with open(_file, "a", encoding="utf-8") as f:
+                f.write(name + "\\n")
+
+    mutmut.stats.record_trampoline_hit = _record
 '''
 
 
@@ -233,7 +274,7 @@ def mutmut_config(group: Group, dirs: dict[str, str]) -> str:
         "source_paths": [top_package(dirs)],
         "only_mutate": only,
         "pytest_add_cli_args_test_selection": list(group.tests),
-        "also_copy": ["conftest.py", *group.data],
+        "also_copy": ["conftest.py", "sitecustomize.py", *group.data],
         # a mutant's tests get 15 times their clean time plus 15 s: the machine is shared
         "timeout_multiplier": 15.0,
         "timeout_constant": 15.0,
@@ -259,7 +300,8 @@ def stage(name: str, group: Group, work: Path, fresh: bool) -> Path:
         files.update(tree(d))
     sync(files, root, [top_package(dirs), "tests", *group.data])
     pyproject = (REPO / "pyproject.toml").read_text() + mutmut_config(group, dirs)
-    for rel, text in (("pyproject.toml", pyproject), ("conftest.py", STAGE_CONFTEST)):
+    for rel, text in (("pyproject.toml", pyproject), ("conftest.py", STAGE_CONFTEST),
+                      ("sitecustomize.py", STAGE_SITECUSTOMIZE)):
         if not (root / rel).exists() or (root / rel).read_text() != text:
             (root / rel).write_text(text)
     # mutmut's copy of the tests and data: files removed here must not linger there
