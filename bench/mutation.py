@@ -59,8 +59,15 @@ class Group:
 
 
 # The fast tests that can see each group: its unit and property tests, plus the few integration
-# tests that are the only ones to exercise a module. mutmut runs, for each mutant, only those of
-# these that called the mutated function in the stats run (in the test's own process).
+# tests that are the only ones to exercise a module (memory runs first: they run in the test's
+# process). mutmut runs, for each mutant, only those of these that called the mutated function in
+# the stats run, in the test's process or one it started.
+IMPAIRED_MEMORY = tuple(f"tests/integration/test_impaired_run.py::{t}" for t in (
+    "test_the_same_impaired_scenario_twice_gives_identical_traces",
+    "test_a_different_seed_gives_a_different_run",
+    "test_the_ledger_matches_an_independent_replay_of_the_impairments",
+    "test_loss_and_delay_cost_tracking_but_the_run_completes"))
+
 GROUPS: dict[str, Group] = {
     "core": Group(
         modules=("common/core", "plant/dynamics.py", "plant/disturbance.py", "plant/sensor.py",
@@ -77,16 +84,24 @@ GROUPS: dict[str, Group] = {
                  "common/protocol.py"),
         tests=("tests/unit/test_trace.py", "tests/unit/test_sequence.py",
                "tests/unit/test_brake.py", "tests/property/test_schema.py",
-               "tests/integration/test_reference_run.py", "tests/integration/test_faults.py",
-               "tests/integration/test_impaired_run.py"),
+               "tests/integration/test_reference_run.py",
+               "tests/integration/test_outage.py::"
+               "test_the_brake_holds_the_arm_within_0_05_rad_for_30_s_and_the_run_converges_again",
+               *IMPAIRED_MEMORY,
+               "tests/integration/test_impaired_run.py::"
+               "test_resend_after_costs_messages_and_buys_tracking_under_heavy_loss"),
         data=("scenarios",),
     ),
     "wire": Group(
         modules=("common/wire",),
         tests=("tests/unit/test_inbox.py", "tests/unit/test_impair.py",
                "tests/unit/test_sequence.py", "tests/property/test_schema.py",
-               "tests/integration/test_fabric.py", "tests/integration/test_hot_link.py",
-               "tests/integration/test_impaired_run.py"),
+               "tests/integration/test_hot_link.py",
+               "tests/integration/test_fabric.py::"
+               "test_a_role_announces_itself_only_once_its_publishers_reach_a_subscriber",
+               *IMPAIRED_MEMORY,
+               "tests/integration/test_zenoh_run.py::"
+               "test_every_link_through_python_callbacks_gives_the_same_run"),
         data=("scenarios",),
     ),
     "security": Group(
