@@ -290,9 +290,10 @@ def mutmut_config(group: Group, dirs: dict[str, str]) -> str:
         "only_mutate": only,
         "pytest_add_cli_args_test_selection": list(group.tests),
         "also_copy": ["conftest.py", "sitecustomize.py", *group.data],
-        # a mutant's tests get 15 times their clean time plus 15 s: the machine is shared
+        # a mutant's tests get 15 times (their clean time + 5 s): the machine is shared, and the
+        # clean time was measured under the same load
         "timeout_multiplier": 15.0,
-        "timeout_constant": 15.0,
+        "timeout_constant": 5.0,
         "use_git_change_detection": False,
         # pytest and Zenoh's threads stay out of mutmut's own process: forked from it (its
         # default) the workers inherit the sessions the stats run opened, and it crashed (SIGSEGV)
