@@ -568,14 +568,6 @@ def checked(root: Path) -> int:
     return n
 
 
-def stats_time(root: Path) -> str:
-    try:
-        t = json.loads((root / "mutants" / "mutmut-stats.json").read_text()).get("stats_time")
-    except (OSError, ValueError):
-        return "-"
-    return f"{t:.0f} s" if isinstance(t, int | float) else "-"
-
-
 def default_work() -> Path:
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
     return base / "etc-cosim-mutation" / hashlib.sha1(str(REPO).encode()).hexdigest()[:10]
@@ -669,7 +661,6 @@ def measure(args: argparse.Namespace) -> int:
             done = checked(root) - before
             print(f"   mutmut run: {wall:.0f} s wall, {cpu:.0f} s CPU, {done} mutant(s) checked"
                   + (f" ({wall / done:.1f} s each)" if done else "")
-                  + f", stats run {stats_time(root)} CPU"
                   + (", stopped by the budget" if code == -1 else f", exit {code}"), flush=True)
             if code not in (0, -1):
                 ok = False
