@@ -76,6 +76,7 @@ nav:
   - Extending it:
       - Plugins: plugins.md
       - Python API: api.md
+      - Testing: testing.md
   - Commands:
       - commands/index.md
       - run: commands/run.md
