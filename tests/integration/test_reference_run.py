@@ -10,12 +10,10 @@ from etc_cosim import config
 from etc_cosim.shell import wiring
 from etc_cosim.shell.launch import ETC_COSIM
 from etc_cosim.shell.reference import run_memory
+from tests.integration.conftest import ON_PAPER
 from tests.paper import phi, trigger
 
-
-@pytest.fixture(scope="module")
-def paper():
-    return run_memory(config.load())
+pytestmark = ON_PAPER   # with `paper` (conftest) and `no_etc`: once, on one worker
 
 
 @pytest.fixture(scope="module")
