@@ -8,7 +8,7 @@ and "-" in the table, with the reason; a saving is never negative.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any, NotRequired, TypedDict, cast
 
 import numpy as np
@@ -195,6 +195,57 @@ def _num(v: float | None, fmt: str, width: int) -> str:
     return f"{text:>{width}}"
 
 
+def network_lines(net: Mapping[str, Any]) -> list[str]:
+    """A networked run's figures for one arm: per link the latency and the drops; the
+    network's busiest medium."""
+    use = (f"busiest medium {net['busiest']} {100 * net['utilisation_max']:.1f} % busy"
+           if net.get("busiest") else "no medium busy (ideal)")
+    lines = [f"network {net['model']} ({net['arms']} arm{'s' if net['arms'] != 1 else ''}): "
+             f"{use}, {net['in_flight_at_end']} messages in flight at the end",
+             f"{'link':13}{'delivered':>10}{'p50 [us]':>11}{'p99 [us]':>11}{'max [us]':>11}"
+             f"{'queueing p99':>14}  dropped"]
+    for name, lk in net["links"].items():
+        lat, q = lk["latency_us"], lk["queueing_us"]
+        drops = ", ".join(f"{reason} {c}" for reason, c in sorted(lk["dropped"].items()))
+        lines.append(f"{name:13}{lk['delivered']:>10d}{_num(lat['p50'], '.1f', 11)}"
+                     f"{_num(lat['p99'], '.1f', 11)}{_num(lat['max'], '.1f', 11)}"
+                     f"{_num(q['p99'], '.1f', 14)}  {drops or '-'}")
+    return lines
+
+
+def format_fleet(reports: Sequence[Mapping[str, Any]]) -> str:
+    """A fleet's reports as one table: a row per arm, the network's figures on top."""
+    r0 = reports[0]
+    net = r0["network"]
+    sc = r0["scenario"]
+    lines = [f"fleet of {len(reports)} arms, run {sc['run_id']}: {r0['samples'][0]} samples of "
+             f"{sc['period_s'] * 1e3:g} ms, ETC {'on' if sc['etc'] else 'off'}, transport "
+             f"{sc['transport']}, network {net['model']}"
+             + (f", busiest medium {net['busiest']} {100 * net['utilisation_max']:.1f} % busy"
+                if net.get("busiest") else ""),
+             "",
+             f"{'arm':>4}{'samples':>9}{'commands':>9}{'dropped':>9}{'sample p99':>12}"
+             f"{'command p99':>13}{'max |e_p| at end':>18}   drop reasons"]
+    for a, r in enumerate(reports):
+        links, nl = r["links"], r["network"]["links"]
+        drops: dict[str, int] = {}
+        for lk in nl.values():
+            for reason, c in lk["dropped"].items():
+                drops[reason] = drops.get(reason, 0) + c
+
+        def p99(link: str, nl: Mapping[str, Any] = nl) -> float | None:
+            return nl[link]["latency_us"]["p99"] if link in nl else None
+
+        lines.append(f"{a:>4}{_num(links['sample']['sent_messages'], 'd', 9)}"
+                     f"{_num(links['command']['sent_messages'], 'd', 9)}"
+                     f"{sum(drops.values()):>9d}{_num(p99('sample'), '.1f', 12)}"
+                     f"{_num(p99('command'), '.1f', 13)}"
+                     f"{max(r['tracking']['abs_e_p_final']):>18.3e}   "
+                     + (", ".join(f"{k} {v}" for k, v in sorted(drops.items())) or "-"))
+    lines.append("latencies in us; one report per arm with --json")
+    return "\n".join(lines)
+
+
 def format_table(r: Mapping[str, Any]) -> str:
     """The report as a terminal table."""
     n = len(r["samples"])
@@ -287,6 +338,8 @@ def format_table(r: Mapping[str, Any]) -> str:
                          f"memory {'locked' if proc['memory_locked'] else 'not locked'}, "
                          f"collector off during the run ({proc['gc_collected_after_run']} "
                          "objects collected after it)")
+    if r.get("network"):
+        lines += ["", *network_lines(r["network"])]
     faults = r.get("faults", {}).get("events")
     if faults:
         lines.append(f"faults (safe policy while the controller is away: "

@@ -19,7 +19,7 @@ from etc_cosim import config
 from etc_cosim.config import ConfigError, Scenario
 from etc_cosim.outputs import report
 from etc_cosim.outputs.store import StoreError
-from etc_cosim.protocol import MONITOR, PLANT, ROLES, ROUTER
+from etc_cosim.protocol import MONITOR, NETWORK, PLANT, ROLES, ROUTER
 from etc_cosim.shell.batch import ExecutorError
 from etc_cosim.shell.options import DEFAULTS, REALTIME_PRIORITY, OptionError, Options
 
@@ -140,7 +140,12 @@ def _parser() -> argparse.ArgumentParser:
                    help="mutual TLS and the router's access control, certificates from DIR")
     r.add_argument("--run-timeout-s", type=float,
                    help=f"stop the run after this long (default {DEFAULTS.run_timeout_base_s:g} s "
-                        f"+ {DEFAULTS.run_timeout_per_sim_s:g} x the duration)")
+                        f"+ {DEFAULTS.run_timeout_per_sim_s:g} x the duration x the arms)")
+    r.add_argument("--arms", type=int, metavar="N",
+                   help="a fleet of N arms on the scenario's [network] (fleet.arms = N): each "
+                        "its own plant, observer and controller, one network component, one "
+                        "virtual clock; --json and --trace get .arm<i> before their suffix "
+                        "(docs/network.md)")
 
     ro = sub.add_parser("router", help="a zenoh router (a Python session in router mode)")
     ro.add_argument("--listen", action="append", default=[], metavar="ENDPOINT", required=True)
@@ -252,12 +257,20 @@ def _parser() -> argparse.ArgumentParser:
         _scenario_args(rp)
         _clock_args(rp)
         _net_args(rp, None)
+        rp.add_argument("--arm", type=int, default=0, metavar="I",
+                        help="which arm of the scenario's fleet this process is (default 0)")
         rp.add_argument("--monitor", action="store_true",
                         help="wait for a monitor before joining, so that it hears every message "
                              "from the first; the plant also publishes ground truth and the "
                              f"report to it (also on when {MONITOR_ENV}=1)")
         if role == PLANT:
             _output_args(rp)
+
+    nw = sub.add_parser(NETWORK, help="the network component of a networked run (a [network] "
+                                      "model, or a fleet) against a zenoh fabric")
+    _scenario_args(nw)
+    _clock_args(nw)
+    _net_args(nw, None)
 
     mo = sub.add_parser(MONITOR, help="listen to a run and record it in Rerun")
     _scenario_args(mo)
@@ -298,6 +311,10 @@ def _load(args: argparse.Namespace) -> Scenario:
     overrides = list(args.overrides)
     if args.run_id:
         overrides.append(f"run.run_id={json.dumps(args.run_id)}")
+    if getattr(args, "arms", None) is not None:
+        if args.arms < 1:
+            raise OptionError(f"--arms = {args.arms}: must be >= 1")
+        overrides.append(f"fleet.arms={args.arms}")
     return config.load(args.scenario, overrides)
 
 
@@ -355,9 +372,30 @@ def _dispatch(args: argparse.Namespace) -> int:
     wiring.check(sc)
     if args.command in ("run", PLANT):
         wiring.check_trace_budget(sc)
+    if sc.networked:
+        _networked_options(args, sc)
     if args.command == "run":
         return _run(args, sc)
     return _role(args, sc)
+
+
+def _networked_options(args: argparse.Namespace, sc: Scenario) -> None:
+    """What a networked run (a network model, or a fleet) does not do yet: refused by name."""
+    what = (f"network.model = {sc.network.model!r}" if sc.network.model != "ideal"
+            else f"fleet.arms = {sc.fleet.arms}")
+    if getattr(args, "clock", "lockstep") != "lockstep":
+        raise OptionError(f"--clock = {args.clock!r}: a networked run ({what}) is in virtual "
+                          "time only (--clock lockstep)")
+    if getattr(args, "secure", None):
+        raise OptionError(f"--secure: the access control has no rules for a networked run "
+                          f"({what}) yet")
+    for flag in ("rerun_save", "rerun_connect", "rerun_spawn", "rerun_serve", "monitor"):
+        if getattr(args, flag, None):
+            raise OptionError(f"--{flag.replace('_', '-')}: the monitor does not follow a "
+                              f"networked run ({what}) yet")
+    arm = getattr(args, "arm", 0)
+    if not 0 <= arm < sc.n_arms:
+        raise OptionError(f"--arm = {arm}: the fleet has arms 0..{sc.n_arms - 1}")
 
 
 def _options(args: argparse.Namespace) -> Options:
@@ -574,6 +612,8 @@ def _probe(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace, sc: Scenario) -> int:
     opts = _options(args)
+    if sc.networked:
+        return _run_networked(args, sc, opts)
     if args.transport == "memory":
         from etc_cosim.shell.reference import StalledError, run_memory
 
@@ -613,6 +653,74 @@ def _run(args: argparse.Namespace, sc: Scenario) -> int:
         return 1
 
 
+def arm_path(path: Path | None, arm: int, arms: int) -> Path | None:
+    """Where arm `arm` of a fleet of `arms` writes `path`: report.json -> report.arm3.json
+    (unchanged for one arm)."""
+    if path is None or arms <= 1:
+        return path
+    return path.with_name(f"{path.stem}.arm{arm}{path.suffix}")
+
+
+def _run_networked(args: argparse.Namespace, sc: Scenario, opts: Options) -> int:
+    """A run with a network component: every arm in this process (memory), or the network
+    and each arm's three roles as processes on Zenoh; one report per arm and a fleet table."""
+    arms = sc.n_arms
+    if args.transport == "memory":
+        from etc_cosim.shell.fleet import run_fleet
+        from etc_cosim.shell.reference import StalledError
+
+        try:
+            out = run_fleet(sc, progress=not args.quiet)
+        except StalledError as exc:
+            print(f"etc-cosim run: {exc}", file=sys.stderr)
+            return 1
+        reports: list[Any] = [o.report for o in out.arms]
+        for a, o in enumerate(out.arms):
+            _write_files(o.report, o.trace, arm_path(args.json, a, arms),
+                         arm_path(args.trace, a, arms))
+        code = 0
+    else:
+        import tempfile
+
+        from etc_cosim.shell.launch import launch_fleet
+
+        if args.routers < 1:
+            raise OptionError(f"--routers = {args.routers}: must be >= 1")
+        role_args = _passthrough(args, ("scenario", "overrides", "timeout_s", "no_hot_link",
+                                        "lowlatency", "lease_ms"))
+        role_args += ["--run-id", sc.run.run_id]
+        if getattr(args, "arms", None) is not None:
+            role_args += ["--set", f"fleet.arms={args.arms}"]
+        role_args += ["--no-pin"] if opts.pin_cpu is None else ["--pin-cpu", str(opts.pin_cpu)]
+        role_args += ["--rt-priority", str(opts.rt_priority)]
+        if args.verbose:
+            role_args.insert(0, "-v")
+        timeout = args.run_timeout_s or opts.run_timeout_s(sc.run.duration_s * arms)
+        with tempfile.TemporaryDirectory(prefix="etc-cosim-fleet-") as tmp:
+            jsons = [arm_path(args.json, a, arms) or Path(tmp) / f"report.arm{a}.json"
+                     for a in range(arms)]
+            plant_args = [["--quiet", "--json", str(jsons[a]),
+                           *(["--trace", str(arm_path(args.trace, a, arms))] if args.trace
+                             else [])] for a in range(arms)]
+            try:
+                code = launch_fleet(role_args, plant_args, list(args.connect), timeout,
+                                    args.lowlatency, opts, args.routers)
+            except RuntimeError as exc:   # the local router did not come up
+                print(f"etc-cosim run: {exc}", file=sys.stderr)
+                return 1
+            reports = [json.loads(p.read_text()) if p.exists() else None for p in jsons]
+        if any(r is None for r in reports):
+            return code or 1
+    if not args.quiet:
+        print(report.format_table(reports[0]) if arms == 1 else report.format_fleet(reports),
+              flush=True)
+    stopped = [f"arm {a}: {r['stopped']}" for a, r in enumerate(reports) if r.get("stopped")]
+    if stopped:
+        print(f"etc-cosim run: {'; '.join(stopped)}", file=sys.stderr)
+        return code or DIVERGED
+    return code
+
+
 def _passthrough(args: argparse.Namespace, names: tuple[str, ...]) -> list[str]:
     """The role subcommands' flags for these parsed options."""
     out: list[str] = []
@@ -647,10 +755,15 @@ def _role(args: argparse.Namespace, sc: Scenario) -> int:
             from etc_cosim.shell.monitor_role import serve_monitor
 
             return serve_monitor(sc, net, opts, _sink(args), args.counts_json)
+        if args.command == NETWORK:
+            from etc_cosim.shell.network_role import serve_network
+
+            return serve_network(sc, net, opts)
         monitored = args.monitor or os.environ.get(MONITOR_ENV, "0") == "1"
         if args.command != PLANT:
-            return serve_responder(sc, args.command, net, opts, monitored)
-        result = serve_plant(sc, net, opts, monitored=monitored, progress=not args.quiet)
+            return serve_responder(sc, args.command, net, opts, monitored, arm=args.arm)
+        result = serve_plant(sc, net, opts, monitored=monitored, progress=not args.quiet,
+                             arm=args.arm)
     except TransportError as exc:
         print(f"etc-cosim {args.command}: {exc}", file=sys.stderr)
         return 1
@@ -674,12 +787,17 @@ def write_outputs(rep: Mapping[str, Any], trace: dict[str, Any],
                   args: argparse.Namespace) -> None:
     if not args.quiet:
         print(report.format_table(rep), flush=True)
-    if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(rep, indent=2) + "\n")
-    if args.trace is not None:
-        args.trace.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(args.trace, **trace)
+    _write_files(rep, trace, args.json, args.trace)
+
+
+def _write_files(rep: Mapping[str, Any], trace: dict[str, Any], json_path: Path | None,
+                 trace_path: Path | None) -> None:
+    if json_path is not None:
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps(rep, indent=2) + "\n")
+    if trace_path is not None:
+        trace_path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(trace_path, **trace)
 
 
 if __name__ == "__main__":

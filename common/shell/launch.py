@@ -18,7 +18,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from etc_cosim.protocol import CONTROLLER, MONITOR, PLANT, ROLES
+from etc_cosim.protocol import CONTROLLER, MONITOR, NETWORK, OBSERVER, PLANT, ROLES
 from etc_cosim.shell.options import Options
 
 # How a child process is started: this interpreter, with `-P` so that the working directory is
@@ -135,29 +135,35 @@ def _other_cpu(role_args: list[str]) -> list[str]:
 
 
 def _watch(roles: list[Child], run_timeout_s: float, interrupted: list[int],
-           opts: Options) -> int:
-    plant = roles[-1]
+           opts: Options, plants: int = 1) -> int:
+    """Wait for the plants (the last `plants` of `roles`), then for the others to leave;
+    return the first plant's non-zero code, else 0 (1 if a role failed or hung)."""
+    ps, others = roles[len(roles) - plants:], roles[:len(roles) - plants]
     deadline = time.monotonic() + run_timeout_s
     asked_to_stop = False
-    while plant.proc.poll() is None:
-        for c in roles[:-1]:
+    while any(p.proc.poll() is None for p in ps):
+        for c in others:
             code = c.proc.poll()
             if code not in (None, 0):
                 print(f"etc-cosim run: the {c.role} failed (exit code {code}); stopping the run",
                       file=sys.stderr)
-                _stop_all([plant], opts.plant_stop_s)
+                _stop_all(ps, opts.plant_stop_s)
                 return 1
         if (interrupted or time.monotonic() > deadline) and not asked_to_stop:
             if not interrupted:
                 print(f"etc-cosim run: no result after {run_timeout_s:g} s; stopping the run",
                       file=sys.stderr)
-            plant.proc.send_signal(signal.SIGTERM)   # the plant still writes what it has
+            for p in ps:
+                if p.proc.poll() is None:
+                    p.proc.send_signal(signal.SIGTERM)   # the plant still writes what it has
             asked_to_stop = True
             deadline = time.monotonic() + opts.plant_stop_s
         elif asked_to_stop and time.monotonic() > deadline:
-            plant.proc.kill()
+            for p in ps:
+                if p.proc.poll() is None:
+                    p.proc.kill()
         time.sleep(opts.watch_poll_s)
-    for c in roles[:-1]:   # they leave when the plant ends the run
+    for c in others:   # they leave when the plant ends the run
         try:
             c.proc.wait(timeout=opts.peers_leave_s)
         except subprocess.TimeoutExpired:
@@ -167,9 +173,46 @@ def _watch(roles: list[Child], run_timeout_s: float, interrupted: list[int],
             print(f"etc-cosim run: the {c.role} exited with code {c.proc.returncode}",
                   file=sys.stderr)
             return 1
-    code = plant.proc.returncode
+    code = next((p.proc.returncode for p in ps if p.proc.returncode != 0), 0)
     if code != 0:
-        print(f"etc-cosim run: the plant exited with code {code}", file=sys.stderr)
+        print(f"etc-cosim run: the {ps[0].role} exited with code {code}", file=sys.stderr)
     elif interrupted or asked_to_stop:
         return 1
     return code
+
+
+def launch_fleet(role_args: list[str], plant_args: list[list[str]], connect: list[str],
+                 run_timeout_s: float, lowlatency: bool, opts: Options | None = None,
+                 routers: int = 1) -> int:
+    """A networked run on Zenoh: (`routers` linked routers,) the network component and, for
+    each arm i, its observer, controller and plant with `--arm i` and the plant's flags
+    `plant_args[i]`. Returns the first failing plant's code, else 0."""
+    interrupted = []
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        interrupted.append(signum)
+
+    opts = opts or Options()
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    infra: list[Child] = []
+    roles: list[Child] = []
+    try:
+        connect = list(connect)
+        if not connect:
+            for _ in range(routers):
+                endpoint = f"tcp/127.0.0.1:{free_port()}"
+                infra.append(_start_router(endpoint, lowlatency, None, opts, list(connect)))
+                connect.append(endpoint)
+        net = ["--connect", connect[0], "--listen", "tcp/127.0.0.1:0"]
+        roles.append(_spawn(NETWORK, [*role_args, *net]))
+        for a in range(len(plant_args)):
+            for role in (OBSERVER, CONTROLLER):
+                roles.append(_spawn(role, [*role_args, "--arm", str(a), *net]))
+        for a, pa in enumerate(plant_args):      # the plants last: they wait for the others
+            roles.append(_spawn(PLANT, [*role_args, "--arm", str(a), *net, *pa]))
+        return _watch(roles, run_timeout_s, interrupted, opts, plants=len(plant_args))
+    finally:
+        _stop_all(roles, opts.roles_stop_s)
+        _stop_all(infra, opts.infra_stop_s)
+        for s, h in old.items():
+            signal.signal(s, h)

@@ -27,6 +27,7 @@ from etc_cosim.protocol import (
     ESTIMATE,
     MEASUREMENT,
     MONITOR,
+    NETWORK,
     NOCOMMAND,
     OBSERVER,
     PEERS,
@@ -112,8 +113,9 @@ def _stats(ep: Endpoint, extra: dict[str, Any] | None = None) -> bytes:
 
 
 def serve_responder(sc: Scenario, role: str, net: NetConfig, opts: Options,
-                    monitored: bool = False) -> int:
-    """Run the observer or the controller until the plant ends the run or disappears.
+                    monitored: bool = False, arm: int = 0) -> int:
+    """Run the observer or the controller (of arm `arm` of a fleet) until the plant ends the
+    run or disappears.
 
     Monitored, it joins only once it sees the monitor's token, which the monitor declares after
     its subscription: the plant starts when it sees our token, and our first answer must reach
@@ -121,11 +123,12 @@ def serve_responder(sc: Scenario, role: str, net: NetConfig, opts: Options,
     pin(opts.pin_cpu)
     stop = Stop()
     n = sc.n_joints
-    keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
-    node = wiring.responder(sc, role, lockstep=opts.clock == "lockstep")
+    keys, codec = wiring.keys(sc, arm), Codec(sc.run.run_id, n)
+    asc = wiring.arm_scenario(sc, arm)
+    node = wiring.responder(asc, role, lockstep=opts.clock == "lockstep")
     runs = {"agreement": agreement.record(sc)}
     setup = _prepare(opts)
-    ep = Endpoint(node, codec, keys, wiring.impairments(sc, node.subscriptions),
+    ep = Endpoint(node, codec, keys, wiring.impairments(asc, node.subscriptions),
                   time.perf_counter if opts.clock == "realtime" else None)
     with open_session(net) as session:
         fabric = stop.fabric = Fabric(session, keys, role)
@@ -186,15 +189,19 @@ class PlantResult:
 
 
 def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = False,
-                progress: bool = False) -> PlantResult:
-    """Run the plant as time master; return the report of whatever was completed."""
+                progress: bool = False, arm: int = 0) -> PlantResult:
+    """Run the plant (of arm `arm` of a fleet) as time master; return the report of whatever
+    was completed. A networked run's plant waits for the network component too, and reports
+    its figures."""
     pin(opts.pin_cpu)
     stop = Stop()
     n = sc.n_joints
-    keys, codec = Keys(sc.run.run_id, n), Codec(sc.run.run_id, n)
-    plant = wiring.plant(sc, lockstep=opts.clock == "lockstep", truth=monitored)
+    keys, codec = wiring.keys(sc, arm), Codec(sc.run.run_id, n)
+    asc = wiring.arm_scenario(sc, arm)
+    plant = wiring.plant(asc, lockstep=opts.clock == "lockstep", truth=monitored)
     peers = {*PEERS, MONITOR} if monitored else set(PEERS)
-    ep = Endpoint(plant, codec, keys, wiring.impairments(sc, plant.subscriptions),
+    answering = (*PEERS, NETWORK) if sc.networked else PEERS    # whose counters it gathers
+    ep = Endpoint(plant, codec, keys, wiring.impairments(asc, plant.subscriptions),
                   time.perf_counter if opts.clock == "realtime" else None)
     error: str | None = None
     diverged = False
@@ -207,8 +214,8 @@ def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = F
         _attach(fabric, plant, keys, opts)
         loop = _Loop(fabric, ep, plant, keys, stop, opts, bar)
         try:
-            fabric.wait_alive(peers, opts.startup_timeout_s, loop.control)
-            refused = _disagreements(fabric, sc, opts)
+            fabric.wait_alive({*peers, *answering}, opts.startup_timeout_s, loop.control)
+            refused = _disagreements(fabric, sc, opts, answering)
             if refused:
                 fabric.put(keys.sync("end"), refused.encode())
                 fabric.wait_gone(peers, timeout_s=opts.gather_s)
@@ -235,16 +242,20 @@ def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = F
         except TransportError as exc:
             error = str(exc)
         grace = opts.gather_s if error is None else opts.gather_failed_s
-        gathered = fabric.gather([p for p in PEERS if p in fabric.alive], timeout_s=grace)
-        ledgers = _ledgers(ep, gathered, extra)
+        gathered = fabric.gather([p for p in answering if p in fabric.alive], timeout_s=grace)
+        ledgers = _ledgers(ep, gathered, extra, answering)
+        if sc.networked:
+            extra["network"] = _network_report(gathered.get(NETWORK))
+            if sc.fleet.arms >= 1:
+                extra["fleet"] = {"arm": arm, "arms": sc.fleet.arms}
         extra["plant"] = plant.counters()
-        extra.update(wiring.report_extra(sc, plant.arm.model))
+        extra.update(wiring.report_extra(asc, plant.arm.model))
         if plant.stopped:
             extra["stopped"] = plant.stopped
         extra["faults"] = {"events": plant.faults + loop.faults,
                            "on_controller_loss": sc.control.on_controller_loss}
         trace = plant.trace.arrays()
-        rep = report.build(sc, trace, ledgers, wall, "zenoh", extra)
+        rep = report.build(asc, trace, ledgers, wall, "zenoh", extra)
         if monitored and rep is not None:
             fabric.put(keys.report, encode_report(rep))
             # the monitor finishes its recording before observer and controller leave: under
@@ -256,13 +267,14 @@ def serve_plant(sc: Scenario, net: NetConfig, opts: Options, monitored: bool = F
     return PlantResult(rep, trace, error, diverged)
 
 
-def _disagreements(fabric: Fabric, sc: Scenario, opts: Options) -> str:
+def _disagreements(fabric: Fabric, sc: Scenario, opts: Options,
+                   peers: tuple[str, ...] = PEERS) -> str:
     """Why the peers do not run what the plant runs ("" when they do): their records, asked for
     with their counters before sample 0."""
     mine = agreement.record(sc)
-    gathered = fabric.gather(PEERS, timeout_s=opts.gather_s)
+    gathered = fabric.gather(peers, timeout_s=opts.gather_s)
     found: dict[str, list[str]] = {}
-    for peer in PEERS:
+    for peer in peers:
         try:
             theirs = decode_stats(gathered[peer])["extra"].get("agreement")
         except KeyError:
@@ -277,14 +289,26 @@ def _disagreements(fabric: Fabric, sc: Scenario, opts: Options) -> str:
     return agreement.refusal(found) if found else ""
 
 
-def _ledgers(ep: Endpoint, gathered: dict[str, bytes], extra: dict[str, Any]) -> dict[str, Any]:
+def _network_report(payload: bytes | None) -> dict[str, Any] | None:
+    """The network component's figures for this arm, from its counters' reply."""
+    if payload is None:
+        return None
+    try:
+        return dict(decode_stats(payload)["extra"]["network"])
+    except (SchemaError, KeyError, TypeError, ValueError) as exc:
+        log.warning("the network's figures were refused: %s", exc)
+        return None
+
+
+def _ledgers(ep: Endpoint, gathered: dict[str, bytes], extra: dict[str, Any],
+             expected: tuple[str, ...] = PEERS) -> dict[str, Any]:
     ledgers = {PLANT: ep.ledger.to_dict()}
     for name, payload in gathered.items():
         try:
             ledgers[name] = decode_stats(payload)["ledger"]
         except SchemaError as exc:
             log.warning("stats of %s rejected: %s", name, exc)
-    missing = [p for p in PEERS if p not in ledgers]
+    missing = [p for p in expected if p not in ledgers]
     if missing:
         extra["missing_counters"] = missing
     return ledgers

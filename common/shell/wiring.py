@@ -192,23 +192,27 @@ def check_trace_budget(sc: Scenario) -> None:
 
 
 def arm_scenarios(sc: Scenario) -> list[Scenario]:
-    """The scenario of each arm of the fleet: arm 0's is `sc`; with fleet.phases = "drawn",
+    """The scenario of each arm of the fleet (`arm_scenario`)."""
+    return [arm_scenario(sc, a) for a in range(sc.n_arms)]
+
+
+def arm_scenario(sc: Scenario, arm: int) -> Scenario:
+    """The scenario of arm `arm` of the fleet: arm 0's is `sc`; with fleet.phases = "drawn",
     every other arm's trajectory and disturbance phases are uniform in [0, 2 pi), drawn from
     (fleet.seed, the arm's index) in a fixed order: trajectory phases joint by joint, then the
     disturbance's two."""
-    out = [sc]
-    for a in range(1, sc.n_arms):
-        if sc.fleet.phases == "same":
-            out.append(sc)
-            continue
-        g = np.random.default_rng([sc.fleet.seed, a])
-        phase = tuple(tuple(float(g.uniform(0.0, 2 * math.pi)) for _ in row)
-                      for row in sc.trajectory.phase)
-        force_phase = tuple(float(g.uniform(0.0, 2 * math.pi)) for _ in range(2))
-        out.append(dataclasses.replace(
-            sc, trajectory=dataclasses.replace(sc.trajectory, phase=phase),
-            disturbance=dataclasses.replace(sc.disturbance, force_phase=force_phase)))
-    return out
+    if not 0 <= arm < sc.n_arms:
+        raise ConfigError(f"arm = {arm}: the fleet has arms 0..{sc.n_arms - 1} "
+                          f"(fleet.arms = {sc.fleet.arms})")
+    if arm == 0 or sc.fleet.phases == "same":
+        return sc
+    g = np.random.default_rng([sc.fleet.seed, arm])
+    phase = tuple(tuple(float(g.uniform(0.0, 2 * math.pi)) for _ in row)
+                  for row in sc.trajectory.phase)
+    force_phase = tuple(float(g.uniform(0.0, 2 * math.pi)) for _ in range(2))
+    return dataclasses.replace(
+        sc, trajectory=dataclasses.replace(sc.trajectory, phase=phase),
+        disturbance=dataclasses.replace(sc.disturbance, force_phase=force_phase))
 
 
 def network_links(sc: Scenario) -> tuple[str, ...]:

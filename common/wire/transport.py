@@ -174,14 +174,16 @@ class Fabric:
         while not self._closed.wait(self.heartbeat_s):
             self._ring()
 
-    def watch_end(self) -> None:
-        """Hear the plant's end of run (observer and controller; the plant only sends it)."""
+    def watch_end(self, key: str | None = None) -> None:
+        """Hear the plant's end of run (observer and controller; the plant only sends it), on
+        `key` (a fleet's network: each arm's)."""
         put = self._put
 
         def on_end(s: zenoh.Sample) -> None:
             put((END, str(s.key_expr), s.payload.to_bytes()))
 
-        self._entities.append(self.session.declare_subscriber(self.keys.sync("end"), on_end))
+        self._entities.append(self.session.declare_subscriber(key or self.keys.sync("end"),
+                                                              on_end))
 
     def subscribe(self, key_exprs: Iterable[str], hot: str | None = None,
                   ring: str | None = None) -> None:
@@ -211,11 +213,13 @@ class Fabric:
                 key, congestion_control=zenoh.CongestionControl.BLOCK,
                 reliability=zenoh.Reliability.RELIABLE, express=express)
 
-    def serve_stats(self) -> None:
-        """Answer the plant's query for this node's counters (observer and controller)."""
+    def serve_stats(self, key: str | None = None) -> None:
+        """Answer the plant's query for this node's counters (observer and controller) on
+        `key` (a fleet's network: each arm's); the item names the key asked."""
         put = self._put
+        key = key or self.keys.stats(self.name)
         self._entities.append(self.session.declare_queryable(
-            self.keys.stats(self.name), lambda q: put((QUERY, "", q))))
+            key, lambda q: put((QUERY, key, q))))
 
     def wait_matched(self, timeout_s: float) -> None:
         """Wait until every awaited publisher has a subscriber."""
@@ -229,11 +233,12 @@ class Fabric:
                                          f"{timeout_s:g} s")
                 time.sleep(MATCH_POLL_S)
 
-    def announce(self, timeout_s: float) -> None:
-        """Wait until every publisher has a subscriber, then declare this node alive."""
+    def announce(self, timeout_s: float, tokens: Iterable[str] = ()) -> None:
+        """Wait until every publisher has a subscriber, then declare this node alive (on the
+        keys `tokens`, when given: a fleet's network is alive in every arm)."""
         self.wait_matched(timeout_s)
-        self._entities.append(self.session.liveliness().declare_token(
-            self.keys.alive(self.name, self.instance)))
+        for key in tokens or [self.keys.alive(self.name, self.instance)]:
+            self._entities.append(self.session.liveliness().declare_token(key))
 
     # -- traffic ---------------------------------------------------------------------------
 
