@@ -417,6 +417,7 @@ class MonteCarloConfig:
 NETWORK_LINKS = ("sample", "command")   # the links that may cross the network model
 CONTROLLER_HOSTS = ("per_arm", "shared")
 FLEET_PHASES = ("drawn", "same")
+FLEET_INITIAL = ("error", "given")
 
 
 @dataclass(frozen=True)
@@ -462,17 +463,26 @@ class FleetConfig:
     """Many arms on one network, one virtual clock: `arms` copies of the scenario's arm, each
     with its own plant, observer and controller. Arm 0 runs the scenario as it is; with
     `phases = "drawn"` every other arm's trajectory and disturbance phases are drawn uniformly
-    in [0, 2 pi) from (`seed`, its index), so that the arms are not synchronised.
+    in [0, 2 pi) from (`seed`, its index), so that the arms are not synchronised. `initial =
+    "error"`: each arm starts as far from its own trajectory as arm 0 from its (initial.q and
+    initial.qd shifted by the difference of x_d(0) and x_d'(0)); "given": at initial.q, qd.
+    `stagger`: arm i's periodic triggers (trigger kind "periodic", period N) fire first at
+    sample (i N) // arms after sample 0, so that periodic arms spread their traffic over the
+    period instead of all sending at once (arm 0 keeps the scenario's offset).
     arms = 0: one arm and, on an ideal network, no network component at all (a plain run)."""
 
     arms: int = 0
     phases: str = "drawn"
     seed: int = 0
+    initial: str = "error"
+    stagger: bool = True
 
     def __post_init__(self) -> None:
         _check(0 <= self.arms <= 4096, "fleet.arms", self.arms, "must be in 0..4096")
         _check(self.phases in FLEET_PHASES, "fleet.phases", self.phases,
                f"expected one of {', '.join(map(repr, FLEET_PHASES))}")
+        _check(self.initial in FLEET_INITIAL, "fleet.initial", self.initial,
+               f"expected one of {', '.join(map(repr, FLEET_INITIAL))}")
 
 
 @dataclass(frozen=True)

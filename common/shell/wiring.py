@@ -200,19 +200,38 @@ def arm_scenario(sc: Scenario, arm: int) -> Scenario:
     """The scenario of arm `arm` of the fleet: arm 0's is `sc`; with fleet.phases = "drawn",
     every other arm's trajectory and disturbance phases are uniform in [0, 2 pi), drawn from
     (fleet.seed, the arm's index) in a fixed order: trajectory phases joint by joint, then the
-    disturbance's two."""
+    disturbance's two. With fleet.stagger, its periodic trigger's first period is shifted by
+    (arm N) // arms samples (N its period). With fleet.initial = "error" the arm starts with
+    arm 0's initial tracking error: initial.q and initial.qd shifted by its x_d(0) - arm 0's,
+    and x_d'(0)'s."""
     if not 0 <= arm < sc.n_arms:
         raise ConfigError(f"arm = {arm}: the fleet has arms 0..{sc.n_arms - 1} "
                           f"(fleet.arms = {sc.fleet.arms})")
-    if arm == 0 or sc.fleet.phases == "same":
+    if arm == 0:
         return sc
-    g = np.random.default_rng([sc.fleet.seed, arm])
-    phase = tuple(tuple(float(g.uniform(0.0, 2 * math.pi)) for _ in row)
-                  for row in sc.trajectory.phase)
-    force_phase = tuple(float(g.uniform(0.0, 2 * math.pi)) for _ in range(2))
-    return dataclasses.replace(
-        sc, trajectory=dataclasses.replace(sc.trajectory, phase=phase),
-        disturbance=dataclasses.replace(sc.disturbance, force_phase=force_phase))
+    out = sc
+    if sc.fleet.phases == "drawn":
+        g = np.random.default_rng([sc.fleet.seed, arm])
+        phase = tuple(tuple(float(g.uniform(0.0, 2 * math.pi)) for _ in row)
+                      for row in sc.trajectory.phase)
+        force_phase = tuple(float(g.uniform(0.0, 2 * math.pi)) for _ in range(2))
+        out = dataclasses.replace(
+            sc, trajectory=dataclasses.replace(sc.trajectory, phase=phase),
+            disturbance=dataclasses.replace(sc.disturbance, force_phase=force_phase))
+    periodic = sc.trigger.tables.get("periodic")
+    if sc.fleet.stagger and periodic is not None:
+        n = periodic.period_samples
+        offset = (periodic.offset_samples + (arm * n) // sc.n_arms) % n
+        tables = {**sc.trigger.tables,
+                  "periodic": dataclasses.replace(periodic, offset_samples=offset)}
+        out = dataclasses.replace(out, trigger=dataclasses.replace(sc.trigger, tables=tables))
+    if sc.fleet.initial == "error":
+        (x0, v0, _), (x, v, _) = trajectory(sc).at(0.0), trajectory(out).at(0.0)
+        init = sc.initial
+        out = dataclasses.replace(out, initial=dataclasses.replace(
+            init, q=tuple(q + a - b for q, a, b in zip(init.q, x, x0, strict=True)),
+            qd=tuple(qd + a - b for qd, a, b in zip(init.qd, v, v0, strict=True))))
+    return out
 
 
 def network_links(sc: Scenario) -> tuple[str, ...]:

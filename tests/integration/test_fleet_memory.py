@@ -73,13 +73,12 @@ def test_every_drop_is_counted_with_its_reason_alike_by_network_plant_and_report
                                                                                  reason):
     out = dropping[reason]
     counts = out.network["counts"]
-    assert out.network["in_flight_at_end"] == 0
     assert counts[reason] > 0
     assert all(counts[r] == 0 for r in DROPPING if r != reason)
     # the model's conservation: everything submitted is delivered, dropped or still in flight
     assert counts["submitted"] == (counts["delivered"] + sum(counts[r] for r in DROPPING)
                                    + out.network["in_flight_at_end"])
-    by_arm = []
+    by_arm, in_flight = [], 0
     for a, arm in enumerate(out.arms):
         rep = arm.report
         assert rep["fleet"] == {"arm": a, "arms": 3}
@@ -91,14 +90,16 @@ def test_every_drop_is_counted_with_its_reason_alike_by_network_plant_and_report
             assert dropped == net[link]["dropped"]            # the ledger's and the switch's
             n = sum(dropped.values())
             total += n
-            # what the sender sent is delivered to the receiver or dropped (nothing is in
-            # flight at the end on these networks)
-            assert rep["links"][link]["sent_messages"] == net[link]["delivered"] + n
+            # what the sender sent is delivered to the receiver, dropped, or still in flight
+            flying = rep["links"][link]["sent_messages"] - net[link]["delivered"] - n
+            assert flying >= 0
+            in_flight += flying
             assert rep["links"][link]["received_messages"] == net[link]["delivered"]
             assert rep["links"][link]["lost_messages"] == n
         assert rep["plant"]["network_dropped"] == total      # told to the plant in its ticks
         by_arm.append(total)
     assert sum(by_arm) == counts[reason]
+    assert in_flight == out.network["in_flight_at_end"]
     assert len(set(by_arm)) > 1           # the arms are not copies of each other
 
 
@@ -114,6 +115,24 @@ def test_the_arms_phases_are_drawn_so_that_they_are_not_synchronised(dropping):
     assert arm_scenarios(sc) == again                       # seeded: the same draw
     assert arm_scenarios(config.load(None, ["fleet.arms=3"]))[1] != again[1]
     assert again[0] == sc                                   # arm 0 runs the scenario as it is
+
+
+def test_a_fleet_staggers_its_periodic_arms_and_starts_each_as_far_from_its_trajectory():
+    """Periodic every 6 samples, 3 arms: arm i fires at 0 and then at 2i, 2i + 6, ...; every
+    arm's initial tracking error is arm 0's."""
+    out = run_fleet(config.load(None, ["run.duration_s=0.05", "fleet.arms=3",
+                                       'trigger.kind="periodic"',
+                                       "trigger.periodic.period_samples=6"]))
+    for a, arm in enumerate(out.arms):
+        fired = np.flatnonzero(arm.trace["etm_p"][:, 0])
+        assert fired[0] == 0 and (fired[1:] % 6 == 2 * a).all() and len(fired) > 5, fired
+        assert np.allclose(arm.trace["e_p"][0], out.arms[0].trace["e_p"][0], rtol=0, atol=1e-15)
+        assert not np.array_equal(arm.trace["x_d"][0], out.arms[0].trace["x_d"][0]) or a == 0
+    same = run_fleet(config.load(None, ["run.duration_s=0.05", "fleet.arms=3",
+                                        'trigger.kind="periodic"', "fleet.stagger=false",
+                                        "trigger.periodic.period_samples=6"]))
+    for arm in same.arms:
+        assert (np.flatnonzero(arm.trace["etm_p"][:, 0]) % 6 == 0).all()
 
 
 def test_the_report_s_latency_and_utilisation_are_the_frame_timing_s(tmp_path):

@@ -32,6 +32,9 @@ BAD = [
     (['network.controllers="cloud"'], "network.controllers = 'cloud'"),
     (["fleet.arms=-1"], "fleet.arms = -1"),
     (['fleet.phases="random"'], "fleet.phases = 'random'"),
+    (['fleet.initial="zero"'], "fleet.initial = 'zero'"),
+    (['trigger.kind="periodic"', "trigger.periodic.period_samples=4",
+      "trigger.periodic.offset_samples=4"], "trigger.periodic.offset_samples = 4"),
     # a schedule that leaves a node without a slot: every sending node must own one
     ([TDMA, 'network.schedule=["arm0/plant", "-"]'],
      "network.schedule = ('arm0/plant', '-'): leaves node 'arm0/controller' without a slot"),

@@ -45,6 +45,14 @@ def test_periodic_fires_every_n_samples_and_restarts_its_count_at_a_forced_event
         [True, False, False, True, False, True, False, False, True]
 
 
+def test_periodic_with_an_offset_fires_first_at_the_offset_then_every_n_samples():
+    t = Periodic(4, 1)
+    assert fires(t, [(0.0, 0.0, 0.0, 0.0, k == 0) for k in range(10)]) == \
+        [True, True, False, False, False, True, False, False, False, True]
+    assert fires(Periodic(4, 0), [(0.0, 0.0, 0.0, 0.0, k == 0) for k in range(6)]) == \
+        [True, False, False, False, True, False]
+
+
 def test_periodic_1_fires_every_sample():
     t = Periodic(1)
     assert fires(t, [(9.0, 9.0, 0.0, 0.0, False)] * 5) == [True] * 5
