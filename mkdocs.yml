@@ -69,6 +69,7 @@ nav:
   - The system:
       - Design: design.md
       - Shared networks: network.md
+      - Capacity: capacity.md
       - Choices: choices.md
       - Realtime: realtime.md
       - Security: security.md
@@ -87,6 +88,7 @@ nav:
       - sweep: commands/sweep.md
       - montecarlo: commands/montecarlo.md
       - compare: commands/compare.md
+      - capacity: commands/capacity.md
       - bounds: commands/bounds.md
       - plot: commands/plot.md
       - probe: commands/probe.md

@@ -139,3 +139,59 @@ def compare(rep: Mapping[str, Any], trace: dict[str, np.ndarray],
         "converged": conv == conv,
     })
     return {k: row[k] for k in compare_keys()}   # a failed run's row has the same columns
+
+
+# --- capacity: one row per fleet run ------------------------------------------------------------
+
+CAPACITY = {
+    "worst_abs_e_p": "worst |e_p| after settling, over the arms [rad]",
+    "utilisation_max": "busiest medium's utilisation",
+    "p99_latency_ms": "p99 latency, worst arm and link [ms]",
+}
+
+
+def capacity_keys() -> tuple[str, ...]:
+    """The columns of a capacity row (a failed run has the same ones, NaN)."""
+    return ("arms_run", *CAPACITY, "worst_arm", "p99_sample_ms", "p99_command_ms",
+            "overflow", "superseded", "loss", "in_flight_at_end", "stopped_arms",
+            "gated_messages_per_arm_s", "sample_messages_per_joint")
+
+
+def capacity(reports: list[Mapping[str, Any]], traces: list[dict[str, np.ndarray]],
+             settle_s: float) -> dict[str, Any]:
+    """The figures of one fleet run (`etc-cosim capacity`): the worst arm's |e_p| from
+    `settle_s` on, the largest p99 latency of any arm and link (its percentiles count what was
+    sent from network.latency_from_s on), the busiest medium's utilisation, and the drops by
+    reason over the whole network."""
+    worst, worst_arm = -1.0, -1
+    for a, tr in enumerate(traces):
+        late = tr["t"] >= settle_s
+        w = float(np.abs(tr["e_p"][late]).max()) if late.any() else float("nan")
+        if not w <= worst:       # NaN wins: a run too short to judge is not good
+            worst, worst_arm = w, a
+    net = reports[0].get("network") or {}
+    counts = net.get("counts", {})
+
+    def p99(link: str) -> float:
+        vals = [(r.get("network") or {}).get("links", {}).get(link, {})
+                .get("latency_us", {}).get("p99") for r in reports]
+        known = [v for v in vals if v is not None]
+        return max(known) / 1e3 if known else 0.0
+
+    duration = reports[0]["samples"][0] * reports[0]["scenario"]["period_s"]
+    sent = sum(r["links"]["sample"]["sent_messages"] + r["links"]["command"]["sent_messages"]
+               for r in reports)
+    n = len(reports[0]["samples"])
+    return {"arms_run": len(reports), "worst_abs_e_p": worst,
+            "utilisation_max": float(net.get("utilisation_max", 0.0)),
+            "p99_latency_ms": max(p99("sample"), p99("command")),
+            "worst_arm": worst_arm, "p99_sample_ms": p99("sample"),
+            "p99_command_ms": p99("command"),
+            "overflow": int(counts.get("overflow", 0)),
+            "superseded": int(counts.get("superseded", 0)),
+            "loss": int(counts.get("loss", 0)),
+            "in_flight_at_end": int(net.get("in_flight_at_end", 0)),
+            "stopped_arms": sum(1 for r in reports if r.get("stopped")),
+            "gated_messages_per_arm_s": sent / len(reports) / duration if duration else 0.0,
+            "sample_messages_per_joint": sum(r["links"]["sample"]["sent_messages"]
+                                             for r in reports) / (len(reports) * n)}

@@ -187,3 +187,44 @@ def overlay(series: list[tuple[str, dict[str, np.ndarray]]], column: str, path: 
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def capacity(policy: str, points: list[tuple[int, dict[str, Any]]], max_error: float,
+             max_p99_ms: float, largest: int, capped: bool, network: dict[str, Any],
+             path: Path) -> None:
+    """One policy's capacity search: the fleet size N against the worst |e_p| after settling,
+    the busiest medium's utilisation and the p99 latency, each run a point (hollow: it failed a
+    bound, overflowed or stopped), the bounds dashed and the largest passing N marked."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+    ns = [n for n, _ in points]
+    panels = [("worst_abs_e_p", "worst |e_p| after settling [rad]", max_error, True),
+              ("utilisation_max", "busiest medium's utilisation", 1.0, False),
+              ("p99_latency_ms", "p99 latency, worst arm and link [ms]", max_p99_ms, True)]
+    ok = [not (r.get("error") or r["stopped_arms"] or r["overflow"]
+               or not r["worst_abs_e_p"] <= max_error or not r["p99_latency_ms"] <= max_p99_ms)
+          for _, r in points]
+    for ax, (key, label, bound, log) in zip(axes, panels, strict=True):
+        ys = [float(r[key]) if r.get(key) == r.get(key) else float("nan") for _, r in points]
+        ax.plot(ns, ys, "-", color="0.6", lw=0.8)
+        for n, y, good in zip(ns, ys, ok, strict=True):
+            ax.plot(n, y, "o", ms=6, color="C0", mfc="C0" if good else "none")
+        ax.axhline(bound, color="C3", ls="--", lw=0.8)
+        if largest:
+            ax.axvline(largest, color="C2", ls=":", lw=1.0)
+        if log and all(y > 0 for y in ys if y == y):
+            ax.set_yscale("log")
+        ax.set_ylabel(label, fontsize=8)
+        ax.grid(True, which="both", lw=0.3)
+    axes[-1].set_xscale("log", base=2)
+    axes[-1].set_xticks(ns, [str(n) for n in ns], fontsize=7)
+    axes[-1].minorticks_off()
+    axes[-1].set_xlabel("arms sharing the network (N)")
+    rate = network.get("bit_rate")
+    where = f"{network['model']}" + ("" if not rate else f" {rate / 1e6:g} Mbit/s"
+                                     if rate >= 1e6 else f" {rate / 1e3:g} kbit/s")
+    axes[0].set_title(f"{policy} on {where}: largest N {'>= ' if capped else ''}{largest} "
+                      "(filled: within every bound)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

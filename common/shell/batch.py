@@ -40,7 +40,8 @@ def fingerprint(data: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-FIGURE_SETS = ("study", "compare")    # metrics.study (sweep, montecarlo), metrics.compare
+FIGURE_SETS = ("study", "compare", "capacity")   # metrics.study (sweep, montecarlo),
+                                                 # metrics.compare, metrics.capacity
 
 
 @dataclass(frozen=True)
@@ -49,7 +50,8 @@ class Cell:
 
     `figures` names what its row keeps: "study" (the sweep's and Monte Carlo's figures) or
     "compare" (`metrics.compare` from the scenario's compare.settle_s on, and the trace columns
-    `metrics.SERIES` returned beside the row for the overlays).
+    `metrics.SERIES` returned beside the row for the overlays) or "capacity" (a fleet run:
+    `metrics.capacity` from the scenario's compare.settle_s on).
     """
 
     params: dict[str, Any]                 # what this cell varies, as the table shows it
@@ -101,6 +103,11 @@ def run_cell(cell: Cell) -> dict[str, Any]:
         if REGISTRIES[kind].runtime(name) is not cls:
             REGISTRIES[kind].register(name, cls)
     try:
+        if cell.figures == "capacity":
+            reps, traces = (_fleet_memory if cell.transport == "memory" else _fleet_zenoh)(cell)
+            figures = metrics.capacity(reps, traces, cell.settings["compare"]["settle_s"])
+            return {"key": cell.key, **cell.params, **figures, "error": error,
+                    "wall_s": time.perf_counter() - t0, "worker": _worker_name()}
         rep, trace = (_memory if cell.transport == "memory" else _zenoh)(cell)
         if cell.figures == "compare":
             figures = metrics.compare(rep, trace, cell.settings["compare"]["settle_s"])
@@ -108,10 +115,11 @@ def run_cell(cell: Cell) -> dict[str, Any]:
         else:
             figures = metrics.study(rep, trace)
     except Exception as exc:   # a run that fails is a result of its own, stored like the others
-        keys = metrics.compare_keys() if cell.figures == "compare" else (*metrics.FIGURES,
-                                                                         "converged")
+        keys = {"compare": metrics.compare_keys(), "capacity": metrics.capacity_keys()}.get(
+            cell.figures, (*metrics.FIGURES, "converged"))
         figures = {k: float("nan") for k in keys}
-        figures["converged"] = False
+        if cell.figures != "capacity":
+            figures["converged"] = False
         error = " ".join(f"{type(exc).__name__}: {exc}".split())
     row = {"key": cell.key, **cell.params, **figures, "error": error,
            "wall_s": time.perf_counter() - t0, "worker": _worker_name()}
@@ -136,6 +144,36 @@ def _memory(cell: Cell) -> Run:
 
     out = run_memory(config.from_dict(cell.settings))
     return out.report, out.trace
+
+
+Runs = tuple[list[Mapping[str, Any]], list[dict[str, np.ndarray]]]   # a fleet's, per arm
+
+
+def _fleet_memory(cell: Cell) -> Runs:
+    from etc_cosim.shell.fleet import run_fleet
+
+    out = run_fleet(config.from_dict(cell.settings))
+    return [o.report for o in out.arms], [o.trace for o in out.arms]
+
+
+def _fleet_zenoh(cell: Cell) -> Runs:
+    sc = config.from_dict(cell.settings)
+    with tempfile.TemporaryDirectory() as tmp:
+        scenario, js, tr = Path(tmp) / "s.toml", Path(tmp) / "r.json", Path(tmp) / "r.npz"
+        scenario.write_text(config.dumps(sc))
+        cmd = [*ETC_COSIM, "run", "--scenario", str(scenario), "--quiet", "--json", str(js),
+               "--trace", str(tr), "--run-id", f"batch-{cell.key}"]
+        res = subprocess.run(cmd, timeout=DEFAULTS.sweep_run_s * sc.n_arms,
+                             capture_output=True, text=True)
+        if res.returncode != 0:
+            raise RuntimeError(f"etc-cosim run exited {res.returncode}: {res.stderr.strip()}")
+        names = ["r"] if sc.n_arms == 1 else [f"r.arm{a}" for a in range(sc.n_arms)]
+        reps, traces = [], []
+        for name in names:
+            reps.append(json.loads((Path(tmp) / f"{name}.json").read_text()))
+            with np.load(Path(tmp) / f"{name}.npz") as data:
+                traces.append({k: data[k] for k in data.files})
+        return reps, traces
 
 
 def _zenoh(cell: Cell) -> Run:

@@ -21,6 +21,7 @@ from etc_cosim.outputs import report
 from etc_cosim.outputs.store import StoreError
 from etc_cosim.protocol import MONITOR, NETWORK, PLANT, ROLES, ROUTER
 from etc_cosim.shell.batch import ExecutorError
+from etc_cosim.shell.capacity import Bounds as _CapacityBounds
 from etc_cosim.shell.options import DEFAULTS, REALTIME_PRIORITY, OptionError, Options
 
 DESCRIPTION = """\
@@ -31,6 +32,7 @@ Eclipse Zenoh; the paper's two event triggers decide, per joint, when the sensor
 controller->actuator links carry a message, and every message and byte is counted against
 periodic transmission. A single-process reference run gives the same trace, bit for bit."""
 
+capacity_defaults = _CapacityBounds()
 MONITOR_ENV = "ETC_COSIM_MONITOR"   # compose's switch for the monitor profile
 SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
 DIVERGED = 5        # exit code: the plant left its safety bounds (1-4: see docs/choices.md)
@@ -220,6 +222,27 @@ def _parser() -> argparse.ArgumentParser:
                          "the scenario, 10)")
     _batch_args(co, Path("out/compare"))
 
+    ca = sub.add_parser("capacity", help="the largest fleet that shares the scenario's network "
+                                         "within bounds, for each sampling policy")
+    _scenario_args(ca)
+    ca.add_argument("--policy", action="append", default=[], metavar="P1,P2,...",
+                    help="policies to compare (repeatable): 'sample-rate' (periodic, every "
+                         "sample), 'budget' (periodic at the paper's message budget) or a "
+                         "trigger kind, e.g. paper, dynamic, relative, a plugin (default "
+                         "paper,sample-rate,budget)")
+    ca.add_argument("--max-error", type=float, default=capacity_defaults.max_error,
+                    metavar="RAD", help="every arm's worst |e_p| after settling at most this "
+                                        f"(default {capacity_defaults.max_error:g})")
+    ca.add_argument("--max-p99-ms", type=float, default=capacity_defaults.max_p99_ms,
+                    metavar="MS", help="every arm's and link's p99 latency at most this "
+                                       f"(default {capacity_defaults.max_p99_ms:g})")
+    ca.add_argument("--max-arms", type=int, default=capacity_defaults.max_arms, metavar="N",
+                    help=f"the largest fleet tried (default {capacity_defaults.max_arms})")
+    ca.add_argument("--settle-s", type=float, metavar="S",
+                    help="|e_p| and latencies count from this time on (default: "
+                         "compare.settle_s of the scenario, 10)")
+    _batch_args(ca, Path("out/capacity"))
+
     bo = sub.add_parser("bounds", help="the paper's fixed-time settling bounds and inter-event "
                                        "bound, evaluated, next to what a run measures")
     _scenario_args(bo)
@@ -360,6 +383,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         return _compare(args)
     if args.command == "bounds":
         return _bounds(args)
+    if args.command == "capacity":
+        return _capacity(args)
     if args.command == "plot":
         return _plot(args)
     if args.command == "plugins":
@@ -513,6 +538,25 @@ def _compare(args: argparse.Namespace) -> int:
           f"{args.out / 'runs.csv'}): {args.out / 'compare.csv'}, {args.out / 'compare.json'}, "
           f"{args.out / 'pareto.png'}, {args.out / 'tau.png'}")
     return 1 if any(r["error"] for r in rows) else 0
+
+
+def _capacity(args: argparse.Namespace) -> int:
+    from etc_cosim.shell import capacity
+
+    base = _base(args)
+    if args.settle_s is not None:
+        base.append(f"compare.settle_s={args.settle_s!r}")
+    policies = [p for text in args.policy for p in text.split(",")] or \
+        list(capacity.DEFAULT_POLICIES)
+    bounds = capacity.Bounds(args.max_error, args.max_p99_ms, args.max_arms)
+    summary = _batch(args, lambda scheduler: capacity.run(
+        _scenario_path(args), base, policies, bounds, args.transport, args.out, _workers(args),
+        scheduler, args.fresh, not args.quiet))
+    print(capacity.format_summary(summary))
+    print(f"{summary['computed_now']} fleet runs computed now: {args.out / 'capacity.csv'}, "
+          f"{args.out / 'capacity.json'}, "
+          + ", ".join(str(args.out / f"capacity-{p}.png") for p in summary["policies"]))
+    return 0
 
 
 def _bounds(args: argparse.Namespace) -> int:

@@ -67,18 +67,39 @@ def _say(client: Client, where: str, quiet: bool) -> None:
           flush=True)
 
 
+class Lazy:
+    """A cluster started the first time a batch needs one, and kept for the next batches
+    (a search that runs round after round); `close` stops it."""
+
+    def __init__(self, scheduler: str | None, workers: int | None, quiet: bool = False):
+        self.args = (scheduler, workers, quiet)
+        self._stack = contextlib.ExitStack()
+        self._client: Client | None = None
+
+    def client(self) -> Client:
+        if self._client is None:
+            self._client = self._stack.enter_context(cluster(*self.args))
+        return self._client
+
+    def close(self) -> None:
+        self._stack.close()
+        self._client = None
+
+
 def compute(cells: list[Cell], store: Store, scheduler: str | None, workers: int | None,
-            fresh: bool = False, progress: bool = True) -> tuple[list[dict[str, Any]], int]:
+            fresh: bool = False, progress: bool = True,
+            lazy: Lazy | None = None) -> tuple[list[dict[str, Any]], int]:
     """Every cell's row, in the order of `cells`, and how many runs were computed now.
 
     The store is read first: only the cells it lacks go to the cluster, which is not even started
-    when none does.
+    when none does (`lazy`: the cluster of a sequence of batches, started on first need).
     """
     done = store.open(fresh)
     unique = {c.key: c for c in cells}
     todo = [c for k, c in unique.items() if k not in done]
     if todo:
-        with cluster(scheduler, workers, quiet=not progress) as client:
+        with (contextlib.nullcontext(lazy.client()) if lazy is not None
+              else cluster(scheduler, workers, quiet=not progress)) as client:
             bar = Bar(len(unique), enabled=progress, already=len(unique) - len(todo))
             futures = client.map(run_cell, todo, key=[f"etc-cosim-{c.key}" for c in todo],
                                  pure=False, retries=TASK_RETRIES)

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from etc_cosim import network as net
-from etc_cosim.config import ConfigError, Scenario
+from etc_cosim.config import ConfigError, Scenario, Tables
 from etc_cosim.controller.node import ControllerNode
 from etc_cosim.core.arm import ArmModel, LinkParams, TwoLinkArm
 from etc_cosim.core.laws import JointLaws
@@ -222,8 +222,8 @@ def arm_scenario(sc: Scenario, arm: int) -> Scenario:
     if sc.fleet.stagger and periodic is not None:
         n = periodic.period_samples
         offset = (periodic.offset_samples + (arm * n) // sc.n_arms) % n
-        tables = {**sc.trigger.tables,
-                  "periodic": dataclasses.replace(periodic, offset_samples=offset)}
+        tables = Tables({**sc.trigger.tables,
+                         "periodic": dataclasses.replace(periodic, offset_samples=offset)})
         out = dataclasses.replace(out, trigger=dataclasses.replace(sc.trigger, tables=tables))
     if sc.fleet.initial == "error":
         (x0, v0, _), (x, v, _) = trajectory(sc).at(0.0), trajectory(out).at(0.0)
@@ -280,7 +280,7 @@ def switch(sc: Scenario) -> Switch:
     fl = flows(sc)
     return Switch(network_model(sc, fl), [keys(sc, a) for a in range(sc.n_arms)],
                   Codec(sc.run.run_id, sc.n_joints), fl, sc.run.period_s,
-                  sc.network.payload_bytes)
+                  sc.network.payload_bytes, sc.network.latency_from_s)
 
 
 def plant(sc: Scenario, lockstep: bool = True, truth: bool = False) -> PlantNode:

@@ -36,13 +36,15 @@ class Switch:
     """The network component for `keys` (one per arm), with `flows[(arm, link, joint)]`.
 
     payload_bytes: the size the model sees of every message (0: the payload's own bytes).
+    latency_from_s: the latency percentiles count the messages submitted from this time on
+    (the deliveries count every message).
     """
 
     name = NETWORK
 
     def __init__(self, model: net.Network, keys: list[Keys], codec: Codec,
                  flows: dict[tuple[int, str, int], net.Flow], period_s: float,
-                 payload_bytes: int = 0):
+                 payload_bytes: int = 0, latency_from_s: float = 0.0):
         self.model, self.keys, self.codec = model, keys, codec
         self.via = keys[0].via
         self.h = net.to_ps(period_s)
@@ -69,6 +71,8 @@ class Switch:
         self.ledgers = [Ledger() for _ in range(n)]
         # per (arm, link): latency, queueing, transmission, propagation of each delivery (ps)
         self.latency: dict[tuple[int, str], tuple[array, array, array, array]] = {}
+        self.delivered: dict[tuple[int, str], int] = {}
+        self._from = net.to_ps(latency_from_s)
         self.rounds = 0
 
     @property
@@ -192,6 +196,9 @@ class Switch:
 
     def _record(self, d: net.Delivery) -> None:
         key = (d.flow.arm, d.flow.link)
+        self.delivered[key] = self.delivered.get(key, 0) + 1
+        if d.t_submit < self._from:
+            return
         cols = self.latency.get(key)
         if cols is None:
             cols = self.latency[key] = (array("q"), array("q"), array("q"), array("q"))
@@ -225,7 +232,7 @@ class Switch:
                 if lk == link:
                     dropped[reason] = dropped.get(reason, 0) + c
             links[link] = {
-                "delivered": len(cols[0]) if cols else 0,
+                "delivered": self.delivered.get((arm, link), 0),
                 "dropped": dropped,
                 **{name: _percentiles(cols[i] if cols else array("q"))
                    for i, name in enumerate(("latency_us", "queueing_us", "transmission_us",
