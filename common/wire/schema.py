@@ -52,6 +52,7 @@ _FIELDS = {
 }
 DROP_REASONS = ("overflow", "superseded", "loss")
 _OPTIONAL = {COMMAND: frozenset({"phi_p", "u_nu"})}
+_REQUIRED = {link: fields - _OPTIONAL.get(link, frozenset()) for link, fields in _FIELDS.items()}
 LEDGER_FIELDS = {"sent", "received", "rejected", "lost", "duplicated", "resent", "deduplicated",
                  "dropped"}
 
@@ -135,9 +136,8 @@ class Codec:
             raise SchemaError("run", f"run = {d.get('run')!r}, expected {self.run}")
         keys = d.keys()
         expected = _FIELDS[link]
-        optional = _OPTIONAL.get(link, frozenset())
-        if not (expected - optional) <= keys or not keys <= expected:
-            missing = sorted(expected - optional - keys)
+        if not _REQUIRED[link] <= keys or not keys <= expected:
+            missing = sorted(_REQUIRED[link] - keys)
             unknown = sorted(str(k) for k in keys - expected)
             raise SchemaError("fields", f"missing {missing}, unknown {unknown}")
         k = _int(d, "k")

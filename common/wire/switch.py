@@ -57,6 +57,7 @@ class Switch:
                 self._route[key] = (a, link, j)
         self.k = 0                                   # the round: deliveries through t_k
         self.active = [True] * n                     # a stopped plant's arm is not waited for
+        self._n_active = n
         self._done: list[Any] = [None] * n           # each plant's NetDone of round k
         self._got = [0] * n                          # messages of round k in, per arm
         self._complete = [False] * n
@@ -119,6 +120,7 @@ class Switch:
         led = self.ledgers[a]
         if msg.stop and self.active[a] and msg.k in (self.k - 1, self.k):
             self.active[a] = False       # it stopped (diverged): the others go on without it
+            self._n_active -= 1
             if self._complete[a]:
                 self._n_complete -= 1
                 self._complete[a] = False
@@ -148,7 +150,7 @@ class Switch:
         if self._await:
             return []
         if not self._started:
-            if not any(self.active) or self._n_complete < sum(self.active):
+            if not self._n_active or self._n_complete < self._n_active:
                 return []
             self._started = True
         out: list[Wire] = []
