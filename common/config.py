@@ -429,7 +429,7 @@ class NetworkConfig:
     `links` cross the network (the plant and the observer share the robot); `controllers`:
     each arm's controller on a node of its own ("per_arm") or every arm's on one host
     ("shared"); `payload_bytes`: the size the model sees of every message (0: its encoded
-    length on the wire); `latency_from_s`: the report's latency percentiles count the messages
+    length on the wire); `measure_from_s`: the report's latency percentiles count the messages
     sent from this time on (0: all; a capacity study leaves out the start, where every arm
     samples at once).
     """
@@ -438,11 +438,11 @@ class NetworkConfig:
     links: tuple[str, ...] = NETWORK_LINKS
     controllers: str = "per_arm"
     payload_bytes: int = 0
-    latency_from_s: float = 0.0
+    measure_from_s: float = 0.0
     params: net.Common = field(default_factory=net.IdealParams)
 
     OWN: ClassVar[tuple[str, ...]] = ("model", "links", "controllers", "payload_bytes",
-                                      "latency_from_s")
+                                      "measure_from_s")
 
     def __post_init__(self) -> None:
         _check(self.model in net.MODELS, "network.model", self.model,
@@ -457,8 +457,8 @@ class NetworkConfig:
                f"expected one of {', '.join(map(repr, CONTROLLER_HOSTS))}")
         _check(self.payload_bytes >= 0, "network.payload_bytes", self.payload_bytes,
                "must be >= 0 (0: the encoded message's length)")
-        _check(math.isfinite(self.latency_from_s) and self.latency_from_s >= 0,
-               "network.latency_from_s", self.latency_from_s, "must be >= 0")
+        _check(math.isfinite(self.measure_from_s) and self.measure_from_s >= 0,
+               "network.measure_from_s", self.measure_from_s, "must be >= 0")
         _check(not (self.payload_bytes and getattr(self.params, "stuffing", "") == "exact"),
                "network.stuffing", "exact", "needs the messages' own bytes: "
                "network.payload_bytes must be 0")

@@ -153,16 +153,17 @@ CAPACITY = {
 def capacity_keys() -> tuple[str, ...]:
     """The columns of a capacity row (a failed run has the same ones, NaN)."""
     return ("arms_run", *CAPACITY, "worst_arm", "p99_sample_ms", "p99_command_ms",
-            "overflow", "superseded", "loss", "in_flight_at_end", "stopped_arms",
+            "overflow", "overflow_total", "superseded", "loss", "in_flight_at_end",
+            "stopped_arms",
             "gated_messages_per_arm_s", "sample_messages_per_joint")
 
 
 def capacity(reports: list[Mapping[str, Any]], traces: list[dict[str, np.ndarray]],
              settle_s: float) -> dict[str, Any]:
     """The figures of one fleet run (`etc-cosim capacity`): the worst arm's |e_p| from
-    `settle_s` on, the largest p99 latency of any arm and link (its percentiles count what was
-    sent from network.latency_from_s on), the busiest medium's utilisation, and the drops by
-    reason over the whole network."""
+    `settle_s` on, the largest p99 latency of any arm and link and the overflows (both count
+    from network.measure_from_s on; `overflow_total` from the start), the busiest medium's
+    utilisation, and the other drops by reason over the whole run."""
     worst, worst_arm = -1.0, -1
     for a, tr in enumerate(traces):
         late = tr["t"] >= settle_s
@@ -187,7 +188,8 @@ def capacity(reports: list[Mapping[str, Any]], traces: list[dict[str, np.ndarray
             "p99_latency_ms": max(p99("sample"), p99("command")),
             "worst_arm": worst_arm, "p99_sample_ms": p99("sample"),
             "p99_command_ms": p99("command"),
-            "overflow": int(counts.get("overflow", 0)),
+            "overflow": int(net.get("dropped_after", {}).get("overflow", 0)),
+            "overflow_total": int(counts.get("overflow", 0)),
             "superseded": int(counts.get("superseded", 0)),
             "loss": int(counts.get("loss", 0)),
             "in_flight_at_end": int(net.get("in_flight_at_end", 0)),

@@ -2,13 +2,16 @@
 
 For each policy (the paper's triggers, periodic at the sample rate, periodic at the paper's
 message budget, any trigger kind), the largest N for which a fleet of N arms on the network
-keeps every arm's worst |e_p| after settling within `max_error`, the p99 latency of every arm
-and link within `max_p99_ms`, no arm stopped and nothing overflowed. The search assumes that
-an arm more never helps: it doubles N from 1 until a fleet fails (or `max_arms` passes), then
-bisects between the largest passing and the smallest failing N. Each round runs the next N of
-every policy still searching on the batch executor, and every run is a row of the study's
-store: a search started again replays what is stored and computes only the rest, and other
-bounds re-judge the same rows without running anything.
+keeps, after settling (compare.settle_s), every arm's worst |e_p| within `max_error` and the
+p99 latency of every arm and link within `max_p99_ms`, with no message overflowing a queue,
+and no arm stopped. (The start, where every arm samples at once, is left out of the latency
+and the overflows by network.measure_from_s = the settling time; its overflows are reported.)
+
+The search assumes that an arm more never helps: it doubles N from 1 until a fleet fails (or
+`max_arms` passes), then bisects between the largest passing and the smallest failing N. Each
+round runs the next N of every policy still searching on the batch executor, and every run is
+a row of the study's store: a search started again replays what is stored and computes only
+the rest, and other bounds re-judge the same rows without running anything.
 """
 
 from __future__ import annotations
@@ -56,7 +59,7 @@ class Bounds:
         if row["stopped_arms"]:
             why.append(f"{row['stopped_arms']} arms stopped")
         if row["overflow"]:
-            why.append(f"{row['overflow']} messages overflowed")
+            why.append(f"{row['overflow']} messages overflowed after settling")
         if not row["worst_abs_e_p"] <= self.max_error:
             why.append(f"worst |e_p| {row['worst_abs_e_p']:.3g} rad > {self.max_error:g}")
         if not row["p99_latency_ms"] <= self.max_p99_ms:
@@ -160,8 +163,8 @@ def run(scenario: str | None, base: list[str], policies: list[str], bounds: Boun
     policies = check_policies(policies)
     sc = config.load(scenario, base)
     settle = sc.compare.settle_s
-    if sc.network.latency_from_s == 0.0:    # the start, where every arm samples at once, out
-        base = [*base, f"network.latency_from_s={settle!r}"]
+    if sc.network.measure_from_s == 0.0:    # the start, where every arm samples at once, out
+        base = [*base, f"network.measure_from_s={settle!r}"]
         sc = config.load(scenario, base)
     if not settle < sc.run.duration_s:
         raise ConfigError(f"compare.settle_s = {settle:g}: the worst |e_p| is taken from then "
@@ -283,19 +286,20 @@ def format_summary(summary: dict[str, Any]) -> str:
                                   "port_depth", "slot_s"))
     b = summary["bounds"]
     lines = [f"capacity of network {net['model']} ({settings}); {summary['duration_s']:g} s "
-             f"runs, |e_p| from {summary['settle_s']:g} s <= {b['max_error']:g} rad, p99 "
-             f"latency <= {b['max_p99_ms']:g} ms, no overflow, at most {b['max_arms']} arms"]
+             f"runs; from {summary['settle_s']:g} s on: |e_p| <= {b['max_error']:g} rad, p99 "
+             f"latency <= {b['max_p99_ms']:g} ms, no overflow; at most {b['max_arms']} arms"]
     if summary["budget_period_samples"] is not None:
         lines.append(f"budget: periodic every {summary['budget_period_samples']} samples (what "
                      "the paper's triggers send, one arm on an ideal network)")
     lines += ["", f"{'policy':14}{'largest N':>10}{'worst |e_p|':>13}{'utilisation':>13}"
-                  f"{'p99 [ms]':>10}{'msgs/arm/s':>12}   first failing N: why"]
+                  f"{'p99 [ms]':>10}{'msgs/arm/s':>12}{'start ovf':>11}   first failing N: why"]
     for p, r in summary["policies"].items():
         at = r["at_largest"]
         n = f"{'>=' if r['capped'] else ''}{r['largest_arms']}"
         cells = (f"{at['worst_abs_e_p']:>13.3e}{at['utilisation_max']:>13.3f}"
                  f"{at['p99_latency_ms']:>10.3f}{at['gated_messages_per_arm_s']:>12.1f}"
-                 if at else f"{'-':>13}{'-':>13}{'-':>10}{'-':>12}")
+                 f"{at['overflow_total'] - at['overflow']:>11d}"
+                 if at else f"{'-':>13}{'-':>13}{'-':>10}{'-':>12}{'-':>11}")
         fail = (f"{r['first_failing_arms']}: {r['why_it_fails']}"
                 if r["first_failing_arms"] is not None else "none up to the limit")
         lines.append(f"{p:14}{n:>10}{cells}   {fail}")

@@ -280,7 +280,7 @@ def switch(sc: Scenario) -> Switch:
     fl = flows(sc)
     return Switch(network_model(sc, fl), [keys(sc, a) for a in range(sc.n_arms)],
                   Codec(sc.run.run_id, sc.n_joints), fl, sc.run.period_s,
-                  sc.network.payload_bytes, sc.network.latency_from_s)
+                  sc.network.payload_bytes, sc.network.measure_from_s)
 
 
 def plant(sc: Scenario, lockstep: bool = True, truth: bool = False) -> PlantNode:

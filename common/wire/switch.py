@@ -36,15 +36,15 @@ class Switch:
     """The network component for `keys` (one per arm), with `flows[(arm, link, joint)]`.
 
     payload_bytes: the size the model sees of every message (0: the payload's own bytes).
-    latency_from_s: the latency percentiles count the messages submitted from this time on
-    (the deliveries count every message).
+    measure_from_s: the latency percentiles count the messages submitted from this time on,
+    and `dropped_after` the drops from then on (the deliveries and `dropped` count all).
     """
 
     name = NETWORK
 
     def __init__(self, model: net.Network, keys: list[Keys], codec: Codec,
                  flows: dict[tuple[int, str, int], net.Flow], period_s: float,
-                 payload_bytes: int = 0, latency_from_s: float = 0.0):
+                 payload_bytes: int = 0, measure_from_s: float = 0.0):
         self.model, self.keys, self.codec = model, keys, codec
         self.via = keys[0].via
         self.h = net.to_ps(period_s)
@@ -73,7 +73,8 @@ class Switch:
         # per (arm, link): latency, queueing, transmission, propagation of each delivery (ps)
         self.latency: dict[tuple[int, str], tuple[array, array, array, array]] = {}
         self.delivered: dict[tuple[int, str], int] = {}
-        self._from = net.to_ps(latency_from_s)
+        self.dropped_after: dict[tuple[int, str], dict[str, int]] = {}   # from measure_from_s
+        self._from = net.to_ps(measure_from_s)
         self.rounds = 0
 
     @property
@@ -178,6 +179,9 @@ class Switch:
         for x in model.drops_until(until + 1):
             f = x.flow
             self.ledgers[f.arm].dropped[(f.link, f.joint, x.reason)] += 1
+            if x.t >= self._from:
+                late = self.dropped_after.setdefault((f.arm, f.link), {})
+                late[x.reason] = late.get(x.reason, 0) + 1
             self._drops[f.arm].append((f.link, f.joint, x.data[2], x.reason))
         for a, ks in enumerate(self.keys):
             if self.active[a]:
@@ -236,6 +240,7 @@ class Switch:
             links[link] = {
                 "delivered": self.delivered.get((arm, link), 0),
                 "dropped": dropped,
+                "dropped_after": dict(sorted(self.dropped_after.get((arm, link), {}).items())),
                 **{name: _percentiles(cols[i] if cols else array("q"))
                    for i, name in enumerate(("latency_us", "queueing_us", "transmission_us",
                                              "propagation_us"))},
@@ -248,7 +253,12 @@ class Switch:
         use = self.utilisation()
         c = self.model.counts
         in_flight = c["submitted"] - c["delivered"] - c["overflow"] - c["superseded"] - c["loss"]
-        return {"utilisation": use,
+        after: dict[str, int] = {}
+        for drops in self.dropped_after.values():
+            for reason, count in drops.items():
+                after[reason] = after.get(reason, 0) + count
+        return {"utilisation": use, "measured_from_s": net.seconds(self._from),
+                "dropped_after": dict(sorted(after.items())),
                 "utilisation_max": max(use.values()) if use else 0.0,
                 "busiest": max(use, key=lambda m: use[m]) if use else None,
                 "counts": dict(c), "in_flight_at_end": in_flight,

@@ -37,15 +37,16 @@ def _answers(summary: dict) -> dict:
 
 
 def _passes(arms: int, policy: str, period: int | None) -> bool:
-    """The bounds read from a fleet run's reports and traces directly."""
-    sets = [*BASE, "network.latency_from_s=0.2", *capacity.policy_sets(policy, period),
+    """The bounds read from a fleet run's reports and traces directly (from 0.2 s on)."""
+    sets = [*BASE, "network.measure_from_s=0.2", *capacity.policy_sets(policy, period),
             f"fleet.arms={arms}"]
     out = run_fleet(config.load(None, sets))
     worst = max(float(np.abs(a.trace["e_p"][a.trace["t"] >= 0.2]).max()) for a in out.arms)
     p99 = max((lk["latency_us"]["p99"] or 0.0) for a in out.arms
               for lk in a.report["network"]["links"].values())
     return (worst <= BOUNDS.max_error and p99 / 1e3 <= BOUNDS.max_p99_ms
-            and out.network["counts"]["overflow"] == 0
+            and sum(lk["dropped_after"].get("overflow", 0) for a in out.arms
+                    for lk in a.report["network"]["links"].values()) == 0
             and not any(a.report.get("stopped") for a in out.arms))
 
 
@@ -103,3 +104,16 @@ def test_a_study_started_again_computes_only_what_its_store_lacks(study, tmp_pat
     other = capacity.run(None, BASE, POLICIES, loose, "memory", out, 1, None, False, False)
     for p, r in other["policies"].items():
         assert r["largest_arms"] >= summary["policies"][p]["largest_arms"]
+
+
+def test_the_start_s_overflows_are_reported_but_not_judged(tmp_path):
+    """Four arms on Ethernet with one controller host whose switch port holds 6 frames: at
+    sample 0 every arm samples both joints, 8 frames for that port at once, and one is lost;
+    afterwards the paper's triggers never fill it. The fleet passes, its start overflow told."""
+    base = ["run.duration_s=0.4", "compare.settle_s=0.2", 'network.model="ethernet"',
+            'network.controllers="shared"', "network.port_depth=6", "network.payload_bytes=8"]
+    s = capacity.run(None, base, ["paper"], BOUNDS, "memory", tmp_path, 1, None, False, False)
+    r = s["policies"]["paper"]
+    assert r["largest_arms"] == 4 and r["capped"]
+    at = r["at_largest"]
+    assert at["overflow"] == 0 and at["overflow_total"] >= 1

@@ -159,11 +159,11 @@ def test_the_report_s_latency_and_utilisation_are_the_frame_timing_s(tmp_path):
     # 499 full periods and the first frame of the last, over 500 ms
     assert net["utilisation"] == {"bus": pytest.approx((499 * 540 + 135) / 500_000, abs=1e-12)}
     assert net["busiest"] == "bus" and net["counts"]["overflow"] == 0
-    # network.latency_from_s: the percentiles count what was sent from 250 ms on
+    # network.measure_from_s: the percentiles count what was sent from 250 ms on
     later = run_fleet(config.load(None, [f"run.duration_s={samples / 1000}", "fleet.arms=1",
                                          "trigger.etc=false", 'network.model="can"',
                                          "network.bit_rate=1e6", "network.payload_bytes=8",
-                                         "network.latency_from_s=0.25"]))
+                                         "network.measure_from_s=0.25"]))
     smp = later.arms[0].report["network"]["links"]["sample"]
     assert smp["delivered"] == 998 and smp["latency_us"]["count"] == 2 * (samples - 250) - 2
     assert smp["latency_us"]["p50"] == 135.0 and smp["latency_us"]["max"] == 405.0
@@ -190,3 +190,13 @@ def test_a_queue_of_one_on_a_bus_that_cannot_keep_up_overflows():
         + out.network["in_flight_at_end"])
     assert rep["links"]["command"]["dropped"] == {}
     assert out.network["utilisation"] == {"bus": pytest.approx(92 * 1080 / 100_000, abs=1e-12)}
+    # from network.measure_from_s on: joint 1's samples of t >= 50 ms, dropped when they come
+    later = run_fleet(config.load(None, [f"run.duration_s={samples / 1000}", "fleet.arms=1",
+                                         "trigger.etc=false", *CAN_125K,
+                                         "network.payload_bytes=8", "network.queue_depth=1",
+                                         "network.measure_from_s=0.05"]))
+    net_later = later.arms[0].report["network"]
+    after = net_later["links"]["sample"]["dropped_after"]["overflow"]
+    assert net_later["dropped_after"] == {"overflow": after}
+    assert samples // 2 <= after < sum(by_joint.values())
+    assert net_later["links"]["sample"]["dropped"] == rep["links"]["sample"]["dropped"]
