@@ -217,7 +217,10 @@ def capacity(policy: str, points: list[tuple[int, dict[str, Any]]], max_error: f
         ax.set_ylabel(label, fontsize=8)
         ax.grid(True, which="both", lw=0.3)
     axes[-1].set_xscale("log", base=2)
-    axes[-1].set_xticks(ns, [str(n) for n in ns], fontsize=7)
+    # powers of two and the answer: the search's points crowd near the answer
+    ticks = {n for n in ns if n & (n - 1) == 0} | ({largest} if largest else set())
+    ticks = {n for n in ticks if n == largest or not 0 < abs(n - largest) < 0.15 * largest}
+    axes[-1].set_xticks(sorted(ticks), [str(n) for n in sorted(ticks)], fontsize=7)
     axes[-1].minorticks_off()
     axes[-1].set_xlabel("arms sharing the network (N)")
     rate = network.get("bit_rate")

@@ -82,6 +82,12 @@ class Codec:
     # -- encode -------------------------------------------------------------------------
 
     def encode(self, msg: Message) -> bytes:
+        if type(msg) is NetDone:      # the network's per-sample pair first: a fleet's most
+            return self._pack({"v": VERSION, "kind": "done", "run": self.run, "k": msg.k,
+                               "into": msg.into, "stop": msg.stop})
+        if type(msg) is NetTick:      # frequent messages after the plant's measurement
+            return self._pack({"v": VERSION, "kind": "tick", "run": self.run, "k": msg.k,
+                               "expect": msg.expect, "dropped": msg.dropped})
         if type(msg) is Measurement:
             return self._pack({"v": VERSION, "kind": "meas", "run": self.run, "k": msg.k,
                                "t": msg.t, "q": msg.q, "qd": msg.qd, "qdd": msg.qdd,
@@ -108,12 +114,6 @@ class Codec:
         if type(msg) is NoCommand:
             return self._pack({"v": VERSION, "kind": "nocmd", "run": self.run, "k": msg.k,
                                "seq": msg.seq, "j": msg.joint})
-        if type(msg) is NetDone:
-            return self._pack({"v": VERSION, "kind": "done", "run": self.run, "k": msg.k,
-                               "into": msg.into, "stop": msg.stop})
-        if type(msg) is NetTick:
-            return self._pack({"v": VERSION, "kind": "tick", "run": self.run, "k": msg.k,
-                               "expect": msg.expect, "dropped": msg.dropped})
         raise TypeError(f"not a message: {msg!r}")
 
     # -- decode -------------------------------------------------------------------------
@@ -128,6 +128,14 @@ class Codec:
             raise SchemaError("malformed", f"not msgpack ({type(exc).__name__})") from None
         if type(d) is not dict:
             raise SchemaError("malformed", f"expected a map, got {type(d).__name__}")
+        # a networked run's two messages per arm and sample: the usual case at once (any other
+        # falls through to the checks below, which name what is wrong)
+        if (link in (NETDONE, NETTICK) and d.keys() == _FIELDS[link]
+                and type(d["v"]) is int and d["v"] == VERSION and d["kind"] == KIND[link]
+                and type(d["run"]) is int and d["run"] == self.run):
+            if link == NETDONE:
+                return NetDone(_int(d, "k"), _int(d, "into"), _bool(d, "stop"))
+            return NetTick(_int(d, "k"), _int(d, "expect"), self._drops(d["dropped"]))
         if type(d.get("v")) is not int or d["v"] != VERSION:
             raise SchemaError("version", f"v = {d.get('v')!r}, expected {VERSION}")
         if d.get("kind") != KIND[link]:
