@@ -34,7 +34,8 @@ CLAIMS: dict[str, dict[str, Any]] = {
                             "trajectory.amplitude[1][0]=uniform(0.3, 0.7)",
                             "impair.seed=integers(0, 1000000)")},
     # every trigger kind's parameters, for the comparison; the paper's own run is unchanged
-    "compare.toml": {"trigger.periodic.period_samples": 94, "trigger.relative.sigma": 0.5,
+    "compare.toml": {"trigger.periodic.period_samples": 94,
+                     "trigger.periodic.offset_samples": 0, "trigger.relative.sigma": 0.5,
                      "trigger.dynamic.rho_p": (0.1, 0.4), "trigger.dynamic.rho_nu": (0.1, 0.4),
                      "trigger.dynamic.lambda": 1.0, "trigger.dynamic.theta": 1000.0,
                      "trigger.slack_budget.rho_p": (0.1, 0.4),
