@@ -153,3 +153,17 @@ def test_processes_left_working_in_the_stage_are_killed_and_no_other(tmp_path):
         for p in (inside, outside):
             p.kill()
             p.wait()
+
+
+@pytest.mark.slow
+def test_a_measured_module_has_its_mutants_killed(tmp_path, capsys):
+    """End to end: mutmut on one small module, through the group's real tests. Its mutants are
+    found by tests (the tests run in mutmut's own process, not in parallel workers, where its
+    hooks would see none) and nearly all are killed."""
+    argv = ["--group", "core", "--module", "common/core/triggers/periodic.py",
+            "--work", str(tmp_path)]
+    assert mutation.main(argv) == 0
+    row = next(line for line in capsys.readouterr().out.splitlines()
+               if line.startswith("common/core/triggers/periodic.py"))
+    killed, total, survived, no_tests = (int(x) for x in row.split()[1:5])
+    assert total >= 10 and no_tests == 0 and killed >= total - 2, row
