@@ -165,5 +165,5 @@ def test_a_measured_module_has_its_mutants_killed(tmp_path, capsys):
     assert mutation.main(argv) == 0
     row = next(line for line in capsys.readouterr().out.splitlines()
                if line.startswith("common/core/triggers/periodic.py"))
-    killed, total, survived, no_tests = (int(x) for x in row.split()[1:5])
+    killed, total, _, no_tests = (int(x) for x in row.split()[1:5])
     assert total >= 10 and no_tests == 0 and killed >= total - 2, row
