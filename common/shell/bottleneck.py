@@ -53,10 +53,12 @@ from etc_cosim.wire.schema import Codec
 
 RUN_ID = "bottleneck"
 POLICIES = ("triggers", "periodic")
-# IPv4 20 + TCP 20 + timestamps option 12 + Zenoh's framing of one message on a declared key
-# (2-byte batch length, frame header and sequence number, push header, key id, payload length)
-# as counted on these links by tc (docs/bottleneck.md): the header_bytes of the model's frames.
-HEADER_BYTES = 64
+# Bytes of a frame's payload besides the message, one message a packet, as tc counts them on
+# these links (`bench/bottleneck.py --calibrate`): IPv4 20 + TCP 20 + TCP timestamps 12 + Zenoh's
+# framing, about 63 from a client to the router and 92-102 from the router (which adds its
+# timestamp). The ethernet model has one header size for every link: their mean, so that a
+# message's two hops carry as many bytes in the model as on the veths.
+HEADER_BYTES = 80
 START_DELAY_S = 1.5      # from the go signal to the plan's t = 0: every process is waiting
 SETTLE_S = 3.0           # after the plan's last message: what is still queued arrives
 READY_S = 30.0           # a role's session and declarations (a loaded machine is slow)
@@ -144,6 +146,30 @@ def burst_plan(messages: int, n_joints: int = 2) -> Plan:
     return Plan(n_joints, [[(0, k % n_joints, k, codec.encode(
         Sample(k, k // n_joints, k % n_joints, k * 1e-3, 0.1 * k, -0.1 * k, True, True)))
         for k in range(messages)]], {}, "burst")
+
+
+def calibration_plan(messages: int = 200, spacing_s: float = 0.02, n_joints: int = 2) -> Plan:
+    """Samples `spacing_s` apart, each answered: sparse enough that every message is a packet
+    of its own on every link (the ACKs ride on the next message), to count the headers."""
+    codec = Codec(RUN_ID, n_joints)
+    plan = burst_plan(messages, n_joints)
+    plan.arms[0] = [(round(k * spacing_s * 1e9), j, k, p) for _, j, k, p in plan.arms[0]]
+    plan.answers = {(0, j, k): codec.encode(Command(k, k // n_joints, j, 0.1 * k, -0.1 * k))
+                    for _, j, k, _ in plan.arms[0]}
+    plan.policy = "calibration"
+    return plan
+
+
+def header_bytes_seen(res: Result) -> dict[str, float]:
+    """Per shaped port: bytes a packet beyond the 14-byte Ethernet header and the mean size of
+    the messages it carries (only meaningful for a plan of one message a packet)."""
+    sizes = payload_sizes(res.plan)
+    out = {}
+    for medium, c in res.tc.items():
+        link = SAMPLE if medium in ("up:arm0", "down:ctrl") else COMMAND
+        mean = float(np.mean([n for m, n in sizes.items() if m[1] == link]))
+        out[medium] = round(c["bytes"] / max(c["packets"], 1) - 14 - mean, 1)
+    return out
 
 
 # -- the roles (each a process in its own namespace) -------------------------------------------
@@ -476,6 +502,12 @@ def _node(arm: int, link: str) -> tuple[str, str]:
     return (f"arm{arm}", "ctrl") if link == SAMPLE else ("ctrl", f"arm{arm}")
 
 
+def path(m: Key) -> tuple[str, str]:
+    """The media a message crosses: its sender's uplink and the switch's port to its receiver."""
+    src, dst = _node(m[0], m[1])
+    return f"up:{src}", f"down:{dst}"
+
+
 def ethernet_latency(sent: Mapping[Key, int], sizes: Mapping[Key, int], arms: int,
                      n_joints: int, rate_bps: float, header_bytes: int,
                      ) -> tuple[dict[Key, int], dict[str, float]]:
@@ -539,11 +571,11 @@ def bucket_latency(sent: Mapping[Key, int], sizes: Mapping[Key, int], shaping: n
 
     up: dict[str, list[tuple[int, Key]]] = {}
     for m, t in sent.items():
-        up.setdefault(f"up:{_node(m[0], m[1])[0]}", []).append((t, m))
+        up.setdefault(path(m)[0], []).append((t, m))
     at_switch = through(up)
     down: dict[str, list[tuple[int, Key]]] = {}
     for m, t in at_switch.items():
-        down.setdefault(f"down:{_node(m[0], m[1])[1]}", []).append((t, m))
+        down.setdefault(path(m)[1], []).append((t, m))
     return {m: t - sent[m] for m, t in through(down).items()}
 
 
