@@ -1,4 +1,4 @@
-"""The wall-clock bottleneck is real: namespaces, a tbf at 1 Mbit/s on the switch's port to the
+"""The wall-clock bottleneck is real: namespaces, a tbf at 250 kbit/s on the switch's port to the
 controller host, a burst of real sample payloads over real Zenoh that must queue behind it; and
 the namespaces go away afterwards, also when building them fails half way.
 
@@ -26,7 +26,7 @@ def _why_not() -> str | None:
 pytestmark = pytest.mark.skipif(_why_not() is not None,
                                 reason=f"needs network namespaces: {_why_not()}")
 
-RATE = 1e6
+RATE = 250e3
 BURST = 1600
 
 
@@ -38,7 +38,7 @@ def test_a_burst_queues_behind_the_tbf_and_nothing_is_left_behind():
     prefix = f"etcbt{os.getpid()}"
     links_before = _host_links()
     plan = bn.burst_plan(400)
-    payload = sum(len(m[3]) for m in plan.arms[0])         # 29,860 B: 223 ms at the rate
+    payload = sum(len(m[3]) for m in plan.arms[0])         # 29,860 B: 0.9 s at the rate
     res = bn.experiment(plan, netns.Shaping(RATE, BURST), "shared", prefix=prefix)
 
     assert res.lost() == 0 and len(res.sent) == 400
