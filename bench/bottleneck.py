@@ -2,7 +2,8 @@
 veths, each message's one-way latency beside the virtual ethernet model of the same network.
 
     sudo python bench/bottleneck.py [--arms 8] [--rate 1e6] [--policy triggers|periodic]
-        [--duration S] [--seed 1] [--burst 1600] [--shape all|shared] [--json OUT]
+        [--duration S] [--seed 1] [--burst 1600] [--shape all|shared] [--baseline]
+        [--pin CPU] [--json OUT]
     sudo python bench/bottleneck.py --calibrate      # the headers a message carries per link
 
 The message timing is a memory run's of the default scenario (or --scenario, --set): the
@@ -21,6 +22,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -46,6 +48,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--calibrate", action="store_true",
                     help="sparse messages, one a packet: the header bytes tc counts per link")
+    ap.add_argument("--baseline", action="store_true",
+                    help="run the same plan again with no tbf, beside it (the host's own latency)")
+    ap.add_argument("--pin", type=int, default=None, metavar="CPU",
+                    help="run every process of the run on this CPU")
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args(argv)
 
@@ -86,11 +92,16 @@ def main(argv: list[str] | None = None) -> int:
     settle = bn.SETTLE_S if args.settle is None else args.settle
     t = time.perf_counter()
     res = bn.experiment(plan, shaping, "all" if args.calibrate else args.shape, header,
-                        settle_s=settle)
+                        settle_s=settle, pin=args.pin)
     wall = time.perf_counter() - t
+    if args.baseline:
+        base = bn.experiment(plan, None, "none", settle_s=settle, pin=args.pin)
+        res.also["no tbf"] = base.measured()
+        print(f"the same plan without tbf: {len(base.sent)} messages, lost {base.lost()}")
     when = datetime.datetime.now().astimezone().isoformat(timespec="seconds")
     print(f"{when}  {plan.policy}, {len(plan.arms)} arms, tbf {args.rate:g} bit/s, burst "
-          f"{args.burst} B, shape {res.shape}, model header_bytes {header}  ({wall:.1f} s)")
+          f"{args.burst} B, shape {res.shape}, model header_bytes {header}  ({wall:.1f} s; "
+          f"load average {' '.join(f'{x:.1f}' for x in os.getloadavg())})")
     print(f"messages {len(res.sent)}, lost {res.lost()}; ethernet model utilisation "
           f"down:ctrl {res.utilisation.get('down:ctrl', 0):.3f}, up:ctrl "
           f"{res.utilisation.get('up:ctrl', 0):.3f}")

@@ -324,6 +324,7 @@ class Result:
     model: dict[Key, int] = field(default_factory=dict)      # the ethernet model's latency, ns
     bucket: dict[Key, int] = field(default_factory=dict)     # the token-bucket replay's, ns
     utilisation: dict[str, float] = field(default_factory=dict)
+    also: dict[str, dict[Key, int]] = field(default_factory=dict)    # e.g. "no tbf": measured
 
     def measured(self) -> dict[Key, int]:
         return {m: self.received[m] - t for m, t in self.sent.items() if m in self.received}
@@ -331,17 +332,24 @@ class Result:
     def lost(self) -> int:
         return sum(1 for m in self.sent if m not in self.received)
 
+    def columns(self) -> list[tuple[str, dict[Key, int]]]:
+        """(name, latency of each message in ns): measured, the other runs of the same plan
+        (`also`), the models."""
+        meas = self.measured()
+        cols = [("measured", meas), *self.also.items()]
+        if self.model:
+            cols += [("ethernet", {m: x for m, x in self.model.items() if m in meas}),
+                     ("tbf replay", {m: x for m, x in self.bucket.items() if m in meas})]
+        return cols
+
     def rows(self) -> list[dict[str, Any]]:
         """Percentiles in ms per link (and both), measured beside each model."""
         out = []
-        meas = self.measured()
         for link in (SAMPLE, COMMAND, "all"):
-            row: dict[str, Any] = {"link": link}
-            for name, lat in (("measured", meas), ("ethernet", self.model),
-                              ("tbf replay", self.bucket)):
-                v = [x for m, x in lat.items() if link in ("all", m[1]) and m in meas]
-                row[name] = percentiles(v)
-            row["messages"] = sum(1 for m in self.sent if link in ("all", m[1]))
+            row: dict[str, Any] = {"link": link,
+                                   "messages": sum(1 for m in self.sent if link in ("all", m[1]))}
+            for name, lat in self.columns():
+                row[name] = percentiles([x for m, x in lat.items() if link in ("all", m[1])])
             if row["messages"]:
                 out.append(row)
         return out
@@ -349,8 +357,9 @@ class Result:
     def table(self) -> str:
         lines = [f"{'link':8}{'messages':>9}  {'':11}{'p50':>9}{'p90':>9}{'p99':>9}{'max':>9}"
                  "   (ms)"]
+        names = [name for name, _ in self.columns()]
         for row in self.rows():
-            for i, name in enumerate(("measured", "ethernet", "tbf replay")):
+            for i, name in enumerate(names):
                 p = row[name]
                 head = f"{row['link']:8}{row['messages']:>9}" if i == 0 else " " * 17
                 lines.append(f"{head}  {name:11}" + "".join(
@@ -376,7 +385,9 @@ def percentiles(values_ns: list[int]) -> dict[str, float | None]:
 
 
 def _spawn(topo: netns.Topology, ns: str, argv: list[str], procs: list[subprocess.Popen],
-           ) -> subprocess.Popen:
+           pin: int | None = None) -> subprocess.Popen:
+    if pin is not None:       # taskset execs the command: the PID stays the command's
+        argv = ["taskset", "-c", str(pin), *argv]
     # unbuffered: select() on the pipe sees every line
     p = subprocess.Popen(topo.cmd(ns, argv), stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                          bufsize=0)
@@ -409,8 +420,11 @@ def _tell(procs: Iterable[subprocess.Popen], line: str) -> None:
 
 def experiment(plan: Plan, shaping: netns.Shaping | None, shape: str = "all",
                header_bytes: int = HEADER_BYTES, prefix: str = "",
-               settle_s: float = SETTLE_S) -> Result:
-    """Build the namespaces, run the plan through them, tear everything down, and compare."""
+               settle_s: float = SETTLE_S, pin: int | None = None) -> Result:
+    """Build the namespaces, run the plan through them, tear everything down, and compare.
+
+    pin: run every process of the run on this CPU (on a VM whose idle CPUs halt, a wake-up
+    across CPUs costs tens of microseconds)."""
     arms = len(plan.arms)
     procs: list[subprocess.Popen] = []
     with tempfile.TemporaryDirectory(prefix="etc-bottleneck-") as tmp, \
@@ -421,15 +435,15 @@ def experiment(plan: Plan, shaping: netns.Shaping | None, shape: str = "all",
             plan.dump(plan_file)
             role = [*ETC_COSIM[:2], "-m", "etc_cosim.shell.bottleneck"]
             router = _spawn(topo, topo.switch, [*ETC_COSIM, "router", "--listen",
-                                                f"tcp/0.0.0.0:{netns.ROUTER_PORT}"], procs)
+                                                f"tcp/0.0.0.0:{netns.ROUTER_PORT}"], procs, pin)
             ctrl = _spawn(topo, topo.ctrl, [*role, "ctrl", "--plan", str(plan_file),
                                             "--connect", topo.endpoint_for_ctrl(),
                                             "--out", f"{tmp}/ctrl.msgpack",
-                                            "--settle", str(settle_s)], procs)
+                                            "--settle", str(settle_s)], procs, pin)
             arm_procs = [_spawn(topo, topo.arm[i], [
                 *role, "arm", "--plan", str(plan_file), "--arm", str(i),
                 "--connect", topo.endpoint_for_arm(i), "--out", f"{tmp}/arm{i}.msgpack",
-                "--settle", str(settle_s)], procs)
+                "--settle", str(settle_s)], procs, pin)
                 for i in range(arms)]
             # all started at once: the clients retry until the router is up, the arms'
             # publishers wait for the controller host's subscriber
