@@ -3,7 +3,7 @@ veths, each message's one-way latency beside the virtual ethernet model of the s
 
     sudo python bench/bottleneck.py [--arms 8] [--rate 1e6] [--policy triggers|periodic]
         [--duration S] [--seed 1] [--burst 1600] [--shape all|shared] [--baseline]
-        [--pin CPU] [--json OUT]
+        [--pin CPU] [--trace RUN.npz] [--json OUT]
     sudo python bench/bottleneck.py --calibrate      # the headers a message carries per link
 
 The message timing is a memory run's of the default scenario (or --scenario, --set): the
@@ -27,6 +27,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__,
@@ -45,6 +47,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--settle", type=float, default=None,
                     help="seconds to wait after the last message (default 3)")
     ap.add_argument("--scenario", default=None)
+    ap.add_argument("--trace", type=Path, default=None,
+                    help="the memory run's trace (.npz): read it if it exists, else write it")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--calibrate", action="store_true",
                     help="sparse messages, one a packet: the header bytes tc counts per link")
@@ -83,11 +87,20 @@ def main(argv: list[str] | None = None) -> int:
         if args.duration is not None:
             overrides.append(f"run.duration_s={args.duration!r}")
         t = time.perf_counter()
-        run = etc_cosim.run(args.scenario, overrides)
-        plan = bn.plan_from_trace(run.trace, args.arms, args.policy, args.seed,
-                                  period_s=run.scenario.run.period_s)
-        print(f"memory run: {time.perf_counter() - t:.1f} s, {plan.messages()} messages for "
-              f"{args.arms} arms over {plan.end_ns / 1e9:.1f} s")
+        period_s = etc_cosim.load(args.scenario, overrides).run.period_s
+        if args.trace is not None and args.trace.exists():
+            with np.load(args.trace) as data:
+                trace = {k: data[k] for k in data.files}
+            dur = args.duration if args.duration is not None else trace["t"].size * period_s
+            print(f"trace {args.trace}: {trace['t'].size} samples")
+        else:
+            trace = etc_cosim.run(args.scenario, overrides).trace
+            dur = None
+            print(f"memory run: {time.perf_counter() - t:.1f} s")
+            if args.trace is not None:
+                np.savez(args.trace, **trace)
+        plan = bn.plan_from_trace(trace, args.arms, args.policy, args.seed, dur, period_s)
+        print(f"{plan.messages()} messages for {args.arms} arms over {plan.end_ns / 1e9:.1f} s")
     header = bn.HEADER_BYTES if args.header_bytes is None else args.header_bytes
     settle = bn.SETTLE_S if args.settle is None else args.settle
     t = time.perf_counter()
@@ -107,11 +120,14 @@ def main(argv: list[str] | None = None) -> int:
           f"{res.utilisation.get('up:ctrl', 0):.3f}")
     print(res.table())
     sizes = bn.payload_sizes(plan)
+    print("per shaped port: what tbf charged (its bytes + overhead a packet) against the "
+          "model's frames of the same messages")
     for medium, c in res.tc.items():
         carried = [m for m in res.sent if medium in bn.path(m)]
-        msg_bytes = sum(sizes[m] for m in carried)
-        print(f"tc {medium:10} {c.get('packets', 0):7} packets {c.get('bytes', 0):9} B "
-              f"(dropped {c.get('dropped', 0)}) for {len(carried)} messages of {msg_bytes} B")
+        frames = sum(38 + max(header + sizes[m], 46) for m in carried)
+        charged = c.get("bytes", 0) + shaping.overhead * c.get("packets", 0)
+        print(f"  {medium:10} {c.get('packets', 0):7} packets, {charged:9} B charged "
+              f"(dropped {c.get('dropped', 0)}); model: {len(carried):6} frames, {frames:9} B")
     if args.calibrate:
         print("header bytes a packet carries beyond its message:", bn.header_bytes_seen(res))
     if args.json:

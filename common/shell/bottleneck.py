@@ -59,6 +59,8 @@ POLICIES = ("triggers", "periodic")
 # timestamp). The ethernet model has one header size for every link: their mean, so that a
 # message's two hops carry as many bytes in the model as on the veths.
 HEADER_BYTES = 80
+TCP_IP_BYTES = 52        # of those: IPv4, TCP and its timestamps option, once a packet
+MSS = 1448               # TCP's payload a packet on a 1500-byte MTU with timestamps
 START_DELAY_S = 1.5      # from the go signal to the plan's t = 0: every process is waiting
 SETTLE_S = 3.0           # after the plan's last message: what is still queued arrives
 READY_S = 30.0           # a role's session and declarations (a loaded machine is slow)
@@ -323,6 +325,7 @@ class Result:
     header_bytes: int = HEADER_BYTES
     model: dict[Key, int] = field(default_factory=dict)      # the ethernet model's latency, ns
     bucket: dict[Key, int] = field(default_factory=dict)     # the token-bucket replay's, ns
+    packed: dict[Key, int] = field(default_factory=dict)     # the same, messages packed
     utilisation: dict[str, float] = field(default_factory=dict)
     also: dict[str, dict[Key, int]] = field(default_factory=dict)    # e.g. "no tbf": measured
 
@@ -339,7 +342,8 @@ class Result:
         cols = [("measured", meas), *self.also.items()]
         if self.model:
             cols += [("ethernet", {m: x for m, x in self.model.items() if m in meas}),
-                     ("tbf replay", {m: x for m, x in self.bucket.items() if m in meas})]
+                     ("tbf replay", {m: x for m, x in self.bucket.items() if m in meas}),
+                     ("tbf packed", {m: x for m, x in self.packed.items() if m in meas})]
         return cols
 
     def rows(self) -> list[dict[str, Any]]:
@@ -498,6 +502,7 @@ def experiment(plan: Plan, shaping: netns.Shaping | None, shape: str = "all",
         res.model, res.utilisation = ethernet_latency(sent, sizes, arms, plan.n_joints,
                                                       shaping.rate_bps, header_bytes)
         res.bucket = bucket_latency(sent, sizes, shaping, shape, header_bytes)
+        res.packed = bucket_latency(sent, sizes, shaping, shape, header_bytes, packed=True)
     return res
 
 
@@ -550,28 +555,42 @@ def ethernet_latency(sent: Mapping[Key, int], sizes: Mapping[Key, int], arms: in
 
 
 def bucket_latency(sent: Mapping[Key, int], sizes: Mapping[Key, int], shaping: netns.Shaping,
-                   shape: str, header_bytes: int) -> dict[Key, int]:
-    """Each message's latency (ns) through tbf's token buckets on the shaped links, one packet
-    a message charged as tbf charges it (the kernel's frame + overhead, at least mpu), the
-    buckets full at the start, every hop in no time otherwise."""
+                   shape: str, header_bytes: int, packed: bool = False) -> dict[Key, int]:
+    """Each message's latency (ns) through tbf's token buckets on the shaped links, packets
+    charged as tbf charges them (the kernel's frame + overhead, at least mpu), the buckets full
+    at the start, every hop in no time otherwise. A bucket of b bytes at rate R: a packet of
+    L bytes leaves once the bucket holds L (FIFO), then the bucket has L less.
+
+    packed=False: one packet a message, `header_bytes` of headers each. packed=True: as TCP
+    does with data it could not send yet, the packet formed when the link can take one
+    carries every message waiting (up to one MSS): one TCP/IP header a packet, the rest of
+    `header_bytes` (Zenoh's framing) a message."""
     ns_per_byte = 8e9 / shaping.rate_bps
     b = shaping.burst_bytes
-
-    def charge(m: Key) -> int:
-        return max(14 + header_bytes + sizes[m] + shaping.overhead, shaping.mpu)
+    per_packet = 14 + TCP_IP_BYTES + shaping.overhead if packed else 14 + shaping.overhead
+    per_msg = header_bytes - TCP_IP_BYTES if packed else header_bytes
 
     def hop(arrivals: list[tuple[int, Key]]) -> dict[Key, int]:
-        tokens, t_last, prev, out = float(b), 0, 0, {}
-        for t_arr, m in sorted(arrivals):
-            t = max(t_arr, prev)
+        arrivals.sort()
+        tokens, t_last, free, out, i = float(b), 0, 0, {}, 0
+        while i < len(arrivals):
+            t = max(arrivals[i][0], free)
+            packet = [arrivals[i][1]]
+            size = per_msg + sizes[packet[0]]
+            i += 1
+            while packed and i < len(arrivals) and arrivals[i][0] <= t and \
+                    size + per_msg + sizes[arrivals[i][1]] <= MSS:
+                packet.append(arrivals[i][1])
+                size += per_msg + sizes[arrivals[i][1]]
+                i += 1
+            need = max(per_packet + size, shaping.mpu)
             tokens = min(b, tokens + (t - t_last) / ns_per_byte)
-            need = charge(m)
             if tokens >= need:
                 dep, tokens = t, tokens - need
             else:
                 dep, tokens = t + round((need - tokens) * ns_per_byte), 0.0
-            t_last = prev = dep
-            out[m] = dep
+            t_last = free = dep
+            out.update(dict.fromkeys(packet, dep))
         return out
 
     def through(links: dict[str, list[tuple[int, Key]]]) -> dict[Key, int]:

@@ -71,6 +71,13 @@ def test_token_bucket_replay_lets_the_bucket_through_then_the_rate():
     # "all": the arm's uplink is shaped too; its bucket was full, so the same again
     lat2 = bn.bucket_latency(sent, {m: size for m in sent}, shaping, "all", header_bytes=0)
     assert lat2[(0, SAMPLE, 0, 29)] >= lat[(0, SAMPLE, 0, 29)]
+    # packed, as TCP packs what it could not send yet: one TCP/IP header (52) a packet of up
+    # to an MSS, 28 bytes of Zenoh's framing a message: packets of 11, 11 and 8 messages,
+    # charged 90 + 128 n, leave at 0, then when the bucket (502 left) holds 1498, then 1114
+    packed = bn.bucket_latency(sent, {m: size for m in sent}, shaping, "shared",
+                               header_bytes=80, packed=True)
+    assert [packed[(0, SAMPLE, 0, k)] for k in (0, 10, 11, 21, 22, 29)] == pytest.approx(
+        [0, 0, 996 * 8000, 996 * 8000, (996 + 1114) * 8000, (996 + 1114) * 8000], abs=1)
     # a packet alone on a rested link: no delay at all (the difference from a link model)
     assert bn.bucket_latency(_sent([0]), {(0, SAMPLE, 0, 0): size}, shaping, "all", 0) == {
         (0, SAMPLE, 0, 0): 0}
