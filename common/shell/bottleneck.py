@@ -269,7 +269,8 @@ def ctrl_role(plan: Plan, connect: str, out: Path, settle_s: float) -> None:
         t0 = int(sys.stdin.readline())
         _await_match(pubs.values(), READY_S)
         deadline = t0 + plan.end_ns + int(settle_s * 1e9)
-        recv, sent = [], []
+        recv: list[tuple[int, int, int, int]] = []
+        sent: list[tuple[int, int, int, int]] = []
         while len(recv) < expected:
             try:
                 key, payload, ts = inbox.get(timeout=max(0.0, (deadline - time.monotonic_ns())
