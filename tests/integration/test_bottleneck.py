@@ -38,7 +38,7 @@ def test_a_burst_queues_behind_the_tbf_and_nothing_is_left_behind():
     prefix = f"etcbt{os.getpid()}"
     links_before = _host_links()
     plan = bn.burst_plan(400)
-    payload = sum(len(m[3]) for m in plan.arms[0])         # 29,860 B: 0.9 s at the rate
+    payload = sum(len(m[3]) for m in plan.arms[0])         # 30,160 B: 0.97 s at the rate
     res = bn.experiment(plan, netns.Shaping(RATE, BURST), "shared", prefix=prefix)
 
     assert res.lost() == 0 and len(res.sent) == 400
