@@ -23,6 +23,8 @@ import argparse
 import datetime
 import json
 import os
+import signal
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -103,14 +105,23 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{plan.messages()} messages for {args.arms} arms over {plan.end_ns / 1e9:.1f} s")
     header = bn.HEADER_BYTES if args.header_bytes is None else args.header_bytes
     settle = bn.SETTLE_S if args.settle is None else args.settle
+    # SIGTERM as an exception, so that the namespaces are torn down on the way out
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     t = time.perf_counter()
-    res = bn.experiment(plan, shaping, "all" if args.calibrate else args.shape, header,
-                        settle_s=settle, pin=args.pin)
-    wall = time.perf_counter() - t
-    if args.baseline:
-        base = bn.experiment(plan, None, "none", settle_s=settle, pin=args.pin)
-        res.also["no tbf"] = base.measured()
-        print(f"the same plan without tbf: {len(base.sent)} messages, lost {base.lost()}")
+    try:
+        res = bn.experiment(plan, shaping, "all" if args.calibrate else args.shape, header,
+                            settle_s=settle, pin=args.pin)
+        wall = time.perf_counter() - t
+        if args.baseline:
+            base = bn.experiment(plan, None, "none", settle_s=settle, pin=args.pin)
+            res.also["no tbf"] = base.measured()
+            print(f"the same plan without tbf: {len(base.sent)} messages, lost {base.lost()}")
+    except netns.NetnsError as exc:
+        print(f"bench/bottleneck.py: {exc}", file=sys.stderr)
+        return 2
+    except (RuntimeError, TimeoutError, subprocess.TimeoutExpired) as exc:
+        print(f"bench/bottleneck.py: the run failed: {exc}", file=sys.stderr)
+        return 1
     when = datetime.datetime.now().astimezone().isoformat(timespec="seconds")
     print(f"{when}  {plan.policy}, {len(plan.arms)} arms, tbf {args.rate:g} bit/s, burst "
           f"{args.burst} B, shape {res.shape}, model header_bytes {header}  ({wall:.1f} s; "

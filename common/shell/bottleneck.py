@@ -28,7 +28,6 @@ rate, a packet leaves once the bucket holds its charge; a veth sends in no time)
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import queue
 import random
@@ -611,10 +610,6 @@ def bucket_latency(sent: Mapping[Key, int], sizes: Mapping[Key, int], shaping: n
     for m, t in at_switch.items():
         down.setdefault(path(m)[1], []).append((t, m))
     return {m: t - sent[m] for m, t in through(down).items()}
-
-
-def save(res: Result, path: Path) -> None:
-    path.write_text(json.dumps(res.summary(), indent=1))
 
 
 if __name__ == "__main__":
