@@ -122,6 +122,9 @@ def main(argv: list[str] | None = None) -> int:
     except (RuntimeError, TimeoutError, subprocess.TimeoutExpired) as exc:
         print(f"bench/bottleneck.py: the run failed: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print("bench/bottleneck.py: interrupted (the namespaces are gone)", file=sys.stderr)
+        return 130
     when = datetime.datetime.now().astimezone().isoformat(timespec="seconds")
     print(f"{when}  {plan.policy}, {len(plan.arms)} arms, tbf {args.rate:g} bit/s, burst "
           f"{args.burst} B, shape {res.shape}, model header_bytes {header}  ({wall:.1f} s; "
