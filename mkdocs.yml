@@ -73,6 +73,7 @@ nav:
       - Security: security.md
       - Several hosts and the wire: deployment.md
       - Containers: containers.md
+      - Shared networks: network.md
       - A real bottleneck: bottleneck.md
   - Extending it:
       - Plugins: plugins.md
