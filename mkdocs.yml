@@ -68,12 +68,12 @@ nav:
       - Any arm: robots.md
   - The system:
       - Design: design.md
+      - Shared networks: network.md
       - Choices: choices.md
       - Realtime: realtime.md
       - Security: security.md
       - Several hosts and the wire: deployment.md
       - Containers: containers.md
-      - Shared networks: network.md
       - A real bottleneck: bottleneck.md
   - Extending it:
       - Plugins: plugins.md
