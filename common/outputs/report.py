@@ -244,8 +244,8 @@ def format_table(r: Mapping[str, Any]) -> str:
              if lk["resent_messages"] or lk["deduplicated_messages"]}
     if again:
         lines.append("sent again (at least once, same sequence numbers), and repeats dropped by "
-                     "the receiver: " + ", ".join(f"{name} {s} / {d}" for name, (s, d)
-                                                  in again.items()))
+                     "the receiver: " + ", ".join(f"{name} {_num(s, 'd', 0)} / {_num(d, 'd', 0)}"
+                                                  for name, (s, d) in again.items()))
     beyond = {name: lk["beyond_baseline_messages"] for name, lk in r["links"].items()
               if lk["beyond_baseline_messages"]}
     if beyond:
