@@ -62,6 +62,7 @@ nav:
       - The equations: equations.md
   - Studies:
       - Triggers, laws, ablations: compare.md
+      - The dynamic trigger: dynamic.md
       - Impairments and faults: faults.md
       - Sweeps and Monte Carlo: studies.md
       - Any arm: robots.md
@@ -75,6 +76,7 @@ nav:
   - Extending it:
       - Plugins: plugins.md
       - Python API: api.md
+      - Testing: testing.md
   - Commands:
       - commands/index.md
       - run: commands/run.md
