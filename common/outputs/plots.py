@@ -128,6 +128,14 @@ def paper_figures(trace: dict[str, np.ndarray], out_dir: Path) -> list[Path]:
     return written
 
 
+def pareto_front(points: list[tuple[str, float, float]]) -> list[tuple[float, float]]:
+    """The (messages, IAE) points of the Pareto front, by messages: of the points a log-log plot
+    can show (not NaN, > 0), those no other is at or below on both axes; equal points once."""
+    shown = [(x, y) for _, x, y in points if x == x and y == y and x > 0 and y > 0]
+    return sorted({(x, y) for x, y in shown
+                   if not any(x2 <= x and y2 <= y and (x2, y2) != (x, y) for x2, y2 in shown)})
+
+
 def pareto(points: list[tuple[str, float, float]], path: Path,
            xlabel: str = "gated messages sent (sample + command links)",
            ylabel: str = "IAE of e_p, summed over joints [rad s]") -> None:
@@ -136,8 +144,7 @@ def pareto(points: list[tuple[str, float, float]], path: Path,
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 5.5))
     shown = [(lb, x, y) for lb, x, y in points if x == x and y == y and x > 0 and y > 0]
-    front = sorted((x, y) for lb, x, y in shown
-                   if not any(x2 <= x and y2 <= y and (x2, y2) != (x, y) for _, x2, y2 in shown))
+    front = pareto_front(points)
     if front:
         ax.step([x for x, _ in front], [y for _, y in front], "k--", lw=0.8, where="post",
                 label="Pareto front")

@@ -89,6 +89,40 @@ def test_compare_over_four_variants_on_zenoh_gives_the_table_of_memory(tmp_path)
     assert (out / "tau.png").read_bytes()[:4] == b"\x89PNG"
 
 
+def _cells(lines: list[str], label: str, start: int = 0) -> list[str]:
+    line = next(s for s in lines[start:] if s.startswith(label))
+    return line[len(label):].split()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("transport", ["memory", "zenoh"])
+def test_the_savings_of_periodic_variants_in_the_table_by_number(tmp_path, transport):
+    """Periodic N over 250 samples sends ceil(250 / N) samples per joint, each answered by one
+    command: N = 4 saves 374 of 500 messages per link (74.80 %), N = 5 saves 400 (80.00 %), and
+    as many bytes (every payload of a link has nearly one size). Worked by hand, not taken from
+    another run, so that a formula shared by both transports cannot pass."""
+    res = cli("compare", "--vary", "trigger.periodic.period_samples=4,5", "--set",
+              "trigger.kind=periodic", "--set", "run.duration_s=0.25", "--settle-s", "0.1",
+              "--transport", transport, "--out", str(tmp_path), "--quiet", timeout=600)
+    lines = res.stdout.splitlines()
+    rows = json.loads((tmp_path / "compare.json").read_text())
+    for i, (n, per_joint, saved) in enumerate([(4, 63, "74.80"), (5, 50, "80.00")]):
+        first = lines.index(f"variant {i + 1} of 2: trigger.periodic.period_samples={n}")
+        assert _cells(lines, "sample messages sent", first) == [str(per_joint)] * 2
+        assert _cells(lines, "command messages sent", first) == [str(per_joint)] * 2
+        for lk in ("sample", "command"):
+            sent_m, base_m, saved_m, sent_b, base_b, saved_b = _cells(lines, f"{lk:10}", first)
+            assert (sent_m, base_m, saved_m) == (str(2 * per_joint), "500", saved), lk
+            assert saved_b == saved, lk
+            # the byte baseline: 250 payloads per joint of the mean size sent (rounded per joint)
+            assert abs(int(base_b) - 250 * int(sent_b) / per_joint) <= 1, lk
+            assert rows[i][f"{lk}_saved_messages_pct"] == 100 * (500 - 2 * per_joint) / 500
+        overview = _cells(lines, f"trigger.periodic.period_samples={n} ",
+                          next(j for j, s in enumerate(lines) if "gated msgs" in s))
+        assert overview[:2] == [str(4 * per_joint), saved]
+        assert rows[i]["gated_messages"] == 4 * per_joint
+
+
 def test_the_papers_figs_13_14_in_one_command_and_a_second_run_reuses_every_variant(tmp_path):
     variants = ",".join(f"{SCENARIOS}/{n}.toml" for n in ("paper", "paper-rho-0.01",
                                                          "paper-no-etc"))

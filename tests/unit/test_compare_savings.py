@@ -2,7 +2,8 @@
 from a small handmade trace and handmade ledgers (report.build, then metrics.compare, then
 compare.flat and compare.format_tables): the links' baselines and savings, the pooled saving of
 both gated links (clamped at 0 when more was sent than the baseline, never averaged), a link
-whose counters are missing, and the tracking, torque and inter-event figures.
+whose counters are missing, the tracking, torque and inter-event figures, and the Pareto
+front of pareto.png.
 
 h = 1/16 s and 4 samples: every time and sum below is exact."""
 
@@ -14,7 +15,7 @@ import numpy as np
 import pytest
 
 from etc_cosim import config
-from etc_cosim.outputs import metrics, report
+from etc_cosim.outputs import metrics, plots, report
 from etc_cosim.shell import compare
 
 H, SETTLE = 0.0625, 0.125
@@ -202,3 +203,14 @@ def test_every_cell_of_the_tables_by_hand():
     assert _cells(lines, "trigger.kind=over ", head) == ["19", "0.00", *tail]
     assert _cells(lines, "trigger.kind=missing ", head) == ["-", "-", *tail]
     assert _cells(lines, "trigger.kind=broken ", head) == ["failed"]
+
+
+def test_the_pareto_front_by_hand():
+    points = [("a", 10, 1.0), ("b", 20, 0.5), ("c", 20, 0.8), ("d", 5, 2.0), ("e", 30, 0.5),
+              ("a again", 10, 1.0), ("nan", float("nan"), 0.1), ("zero", 0, 0.1),
+              ("no iae", 2, 0.0), ("i", 40, 0.25), ("j", 50, 0.3)]
+    # c: b sends as many with less IAE; e: b has its IAE with fewer; j: i betters both;
+    # NaN, 0 messages and 0 IAE cannot be drawn on log axes, so beat nothing
+    assert plots.pareto_front(points) == [(5, 2.0), (10, 1.0), (20, 0.5), (40, 0.25)]
+    assert plots.pareto_front([("x", 1, 1.0)]) == [(1, 1.0)]
+    assert plots.pareto_front([("f", float("nan"), float("nan"))]) == []
