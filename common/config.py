@@ -68,7 +68,9 @@ class ArmConfig:
     gravity along -y). urdf reads `urdf` (a file) or `robot` (a name from example-robot-data);
     `joints` names the controlled joints (empty: every movable joint but the robot's gripper),
     every other joint is locked at 0. `tool_frame` is where the disturbance force acts (empty:
-    the tip of a planar arm, the robot's tool frame, or a URDF's last frame).
+    the tip of a planar arm, the robot's tool frame, or a URDF's last frame). `urdf_limits`
+    takes the URDF's own limits: its effort limits at the servo (`actuator.tau_max`), its joint
+    position and velocity limits as safety bounds.
     """
 
     model: str = "two_link"
@@ -82,6 +84,7 @@ class ArmConfig:
     package_dirs: tuple[str, ...] = ()       # where package:// meshes resolve (urdf only)
     joints: tuple[str, ...] = ()
     tool_frame: str = ""
+    urdf_limits: bool = False                # the URDF's effort, position, velocity limits
 
     def __post_init__(self) -> None:
         _check(self.model in ARM_MODELS, "arm.model", self.model,
@@ -92,7 +95,7 @@ class ArmConfig:
             _check(len(set(self.joints)) == len(self.joints), "arm.joints", self.joints,
                    "names a joint twice")
             return
-        for name in ("urdf", "robot", "joints", "package_dirs"):
+        for name in ("urdf", "robot", "joints", "package_dirs", "urdf_limits"):
             _check(not getattr(self, name), f"arm.{name}", getattr(self, name),
                    "only for arm.model = 'urdf'")
         n = len(self.m)
@@ -370,6 +373,68 @@ class SafetyConfig:
                    f"must be in (0, {WIRE_MAX:g}]: the wire carries nothing larger")
 
 
+def _gain_in(name: str, value: Gain, low: float, high: float, why: str) -> None:
+    """Every entry of a number-or-list setting within [low, high] (NaN never is)."""
+    _check(all(low <= v <= high for v in per_joint(value, 1)), name, value, why)
+
+
+@dataclass(frozen=True)
+class ActuatorConfig:
+    """The servo's actuators: per-joint torque and torque-rate limits, and how the velocity loop
+    is brought back on track when the controller returns. Every limit is off by default.
+
+    A limit is a number for every joint or one per joint; 0 is no limit (for that joint).
+    With `arm.urdf_limits` a URDF's effort limit applies where `tau_max` is 0.
+    """
+
+    tau_max: Gain = 0.0                # |tau| [N m] the actuator can apply
+    tau_rate_max: Gain = 0.0           # |tau'| [N m/s]: its change from one sample to the next
+    resync_ramp_s: float = 0.0         # the returning controller's velocity jump spread over
+                                       # this time (0: fed forward in one sample)
+
+    def __post_init__(self) -> None:
+        for name in ("tau_max", "tau_rate_max"):
+            _gain_in(f"actuator.{name}", getattr(self, name), 0.0, WIRE_MAX,
+                     f"entries must be in [0, {WIRE_MAX:g}] (0: no limit)")
+        _check(0 <= self.resync_ramp_s <= 60, "actuator.resync_ramp_s", self.resync_ramp_s,
+               "must be in [0, 60] s")
+
+    @property
+    def limited(self) -> bool:
+        return any(v > 0 for name in ("tau_max", "tau_rate_max")
+                   for v in per_joint(getattr(self, name), 1))
+
+
+# The largest noise and encoder step a sensor setting takes: beyond them the reading says
+# nothing of the arm's state.
+SENSOR_RANGES = {"q_resolution": (1.0, "rad"), "q_noise": (1.0, "rad"),
+                 "qd_noise": (10.0, "rad/s"), "qdd_noise": (1000.0, "rad/s^2")}
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """What the robot's sensors read: the encoder's quantisation step and Gaussian noise (a
+    standard deviation) on q, q' and q'', per joint, drawn from (seed, sample, joint). Every
+    reading at the robot (the triggers, the samples sent, the servo, the observer) is the
+    measured one. Off by default: exact readings."""
+
+    seed: int = 0
+    q_resolution: Gain = 0.0           # rad per encoder count (0: not quantised)
+    q_noise: Gain = 0.0                # rad, on q before the encoder counts it
+    qd_noise: Gain = 0.0               # rad/s
+    qdd_noise: Gain = 0.0              # rad/s^2, the accelerometer the observer reads
+
+    def __post_init__(self) -> None:
+        _check(self.seed >= 0, "sensor.seed", self.seed, "must be >= 0")
+        for name, (high, unit) in SENSOR_RANGES.items():
+            _gain_in(f"sensor.{name}", getattr(self, name), 0.0, high,
+                     f"entries must be in [0, {high:g}] {unit}")
+
+    @property
+    def active(self) -> bool:
+        return any(v > 0 for name in SENSOR_RANGES for v in per_joint(getattr(self, name), 1))
+
+
 @dataclass(frozen=True)
 class FaultsConfig:
     """Faults the scenario plays itself, the same on every transport (real ones: kill a role)."""
@@ -425,6 +490,8 @@ class Scenario:
     trigger: TriggerConfig = field(default_factory=TriggerConfig)
     impair: ImpairConfig = field(default_factory=ImpairConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
+    actuator: ActuatorConfig = field(default_factory=ActuatorConfig)
+    sensor: SensorConfig = field(default_factory=SensorConfig)
     faults: FaultsConfig = field(default_factory=FaultsConfig)
     sweep: SweepConfig = field(default_factory=SweepConfig)
     compare: CompareConfig = field(default_factory=CompareConfig)
@@ -438,10 +505,12 @@ class Scenario:
         _per_joint("initial.qd", self.initial.qd, n)
         _per_joint("trajectory.offset", self.trajectory.offset, n)
         _per_joint("trajectory.amplitude", self.trajectory.amplitude, n)
-        for name in ("brake_kp", "brake_kd"):
-            value = getattr(self.control, name)
+        for section, name in (("control", "brake_kp"), ("control", "brake_kd"),
+                              ("actuator", "tau_max"), ("actuator", "tau_rate_max"),
+                              *(("sensor", k) for k in SENSOR_RANGES)):
+            value = getattr(getattr(self, section), name)
             if not isinstance(value, float):
-                _per_joint(f"control.{name}", value, n)
+                _per_joint(f"{section}.{name}", value, n)
         for section in PLUGIN_SECTIONS:
             for kind, params in getattr(self, section).tables.items():
                 hints = typing.get_type_hints(type(params))

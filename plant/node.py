@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from etc_cosim.core.arm import Vec
 from etc_cosim.plant.actuator import SAFE_POLICIES, Actuator
 from etc_cosim.plant.dynamics import TrueArm
-from etc_cosim.plant.sensor import Sensor
+from etc_cosim.plant.sensor import Readout, Sensor
 from etc_cosim.plant.trace import Trace
 from etc_cosim.protocol import (
     COMMAND,
@@ -50,6 +50,11 @@ class Limits:
     qd: float = math.inf       # rad/s
     tau: float = math.inf      # N m
     wire: float = math.inf
+    # per joint (empty: none): a joint's range [rad] and top speed [rad/s], e.g. a URDF's
+    q_min: Vec = ()
+    q_max: Vec = ()
+    qd_max: Vec = ()
+    source: str = ""           # where the per-joint bounds come from, for the reason given
 
 
 def _beyond(t: float, name: str, unit: str, values: Vec, bound: float) -> str | None:
@@ -58,6 +63,20 @@ def _beyond(t: float, name: str, unit: str, values: Vec, bound: float) -> str | 
         if not -bound <= v <= bound:
             return (f"the arm diverged at t = {t:.3f} s: |{name}{j + 1}| = {abs(v):.4g} {unit} "
                     f"> {bound:g}")
+    return None
+
+
+def _outside(t: float, q: Vec, qd: Vec, lim: Limits) -> str | None:
+    """Why the arm broke one of its joints' own bounds, or None."""
+    for j, (x, lo, hi) in enumerate(zip(q, lim.q_min, lim.q_max)):
+        if not lo <= x <= hi:
+            side, bound = ("<", lo) if x < lo else (">", hi)
+            return (f"the arm left its joint range at t = {t:.3f} s: q{j + 1} = {x:.4g} rad "
+                    f"{side} {bound:g} ({lim.source})")
+    for j, (v, top) in enumerate(zip(qd, lim.qd_max)):
+        if not abs(v) <= top:
+            return (f"the arm broke a joint speed limit at t = {t:.3f} s: |q'{j + 1}| = "
+                    f"{abs(v):.4g} rad/s > {top:g} ({lim.source})")
     return None
 
 
@@ -83,6 +102,11 @@ class PlantNode:
     command_delay
         Lockstep only: whole samples that the sample of (joint, seq) and its command spend on
         the two gated links together; None when neither link delays.
+    limits, outage
+        The bounds of the arm's state; the scripted controller outage in samples.
+    readout
+        The sensors' quantisation and noise (None: exact readings). Every reading at the robot
+        is the measured one; the trace keeps the true state and errors, and the readings.
     """
 
     name: str = PLANT
@@ -93,13 +117,15 @@ class PlantNode:
                  substeps: int, samples: int, q0: Vec, qd0: Vec, lockstep: bool = True,
                  truth: bool = False, resend_after: int = 0, on_controller_loss: str = "hold",
                  command_delay: Callable[[int, int], int] | None = None,
-                 limits: Limits = Limits(), outage: tuple[int, int] | None = None):
+                 limits: Limits = Limits(), outage: tuple[int, int] | None = None,
+                 readout: Readout | None = None):
         if on_controller_loss not in SAFE_POLICIES:
             raise ValueError(f"control.on_controller_loss: unknown policy {on_controller_loss!r}")
         n = len(q0)
         self.arm, self.sensor, self.actuator = arm, sensor, actuator
         self.h, self.substeps, self.samples = period_s, substeps, samples
-        self.trace = Trace(self.h)
+        self.readout = readout
+        self.trace = Trace(self.h, measured=readout is not None)
         self.limits = limits
         self._sent: list[Out] = []
         self.outage = outage            # (first sample without the controller, sample it is back)
@@ -108,6 +134,8 @@ class PlantNode:
         self.k = 0
         self.measured = 0               # samples measured (the last may not be complete)
         self.q, self.qd = q0, qd0
+        self._q_m, self._qd_m = q0, qd0   # what the sensors read at the last sample
+        self._measured: tuple[Vec, ...] = ()
         self.tau_prev = (0.0,) * n                # no torque before t = 0
         self._seq = [0] * n
         self.lockstep = lockstep
@@ -155,20 +183,29 @@ class PlantNode:
         self.stopped = (_beyond(t, "q", "rad", self.q, lim.q)
                         or _beyond(t, "q'", "rad/s", self.qd, lim.qd)
                         or _beyond(t, "q''", "rad/s^2", self._qdd, lim.wire)
-                        or _beyond(t, "w", "N m", self._w, lim.wire))
+                        or _beyond(t, "w", "N m", self._w, lim.wire)
+                        or (_outside(t, self.q, self.qd, lim) if lim.source else None))
         if self.stopped:
             return []
         self.measured = k + 1
-        self._fired, self._x_d, self._e_p, self._e_nu = self.sensor.check(t, self.q, self.qd)
+        q_m, qd_m, qdd_m = self.q, self.qd, self._qdd
+        if self.readout is not None:
+            q_m, qd_m, qdd_m = self._measured = self.readout.read(k, q_m, qd_m, qdd_m)
+        self._q_m, self._qd_m = q_m, qd_m
+        self._fired, self._x_d, self._e_p, self._e_nu = self.sensor.check(t, q_m, qd_m)
+        if self.readout is not None:   # the trace's errors are the true ones
+            self._e_p = tuple([x - d for x, d in zip(self.q, self._x_d, strict=True)])
+            self._e_nu = tuple([v - a for v, a in zip(self.qd, self.sensor.alpha_nu,
+                                                      strict=True)])
         outs: list[Out] = [(MEASUREMENT, None,
-                            Measurement(k, t, self.q, self.qd, self._qdd, self.tau_prev))]
+                            Measurement(k, t, q_m, qd_m, qdd_m, self.tau_prev))]
         self._sent = outs               # what `unanswered` publishes again
         if not self.controller_up:
             self.outage_samples += 1
             return outs
         for j, (p, v) in enumerate(self._fired):
             if p or v:
-                outs.append((SAMPLE, j, Sample(k, self._seq[j], j, t, self.q[j], self.qd[j], p, v)))
+                outs.append((SAMPLE, j, Sample(k, self._seq[j], j, t, q_m[j], qd_m[j], p, v)))
                 self._seq[j] += 1
                 if self.resend_after:
                     self._unanswered_since[j] = k
@@ -243,7 +280,7 @@ class PlantNode:
     def _controller_gone(self) -> None:
         self.controller_up = False
         self._outstanding = [0] * len(self._outstanding)   # no answer will come
-        self.actuator.engage(self.on_loss, self.q)
+        self.actuator.engage(self.on_loss, self._q_m)
 
     def _controller_back(self) -> None:
         self.controller_up = True
@@ -261,14 +298,18 @@ class PlantNode:
             self.faults.append({"node": CONTROLLER, "event": "came back (scripted)",
                                 "sample": k})
 
-    def counters(self) -> dict[str, int | list[float]]:
+    def counters(self) -> dict[str, int | list[float] | list[int]]:
+        act = self.actuator
         return {"samples_measured": self.measured,
                 "resends": self.resends, "outage_samples": self.outage_samples,
                 "estimates_missing": self.estimates_missing,
                 "late_estimates": self.late_estimates, "late_commands": self.late_commands,
                 "reordered_commands": self.reordered_commands,
                 "commands_in_flight_at_end": len(self._pending),
-                "brake_max_abs_hold_error": list(self.actuator.hold_error)}
+                "brake_max_abs_hold_error": list(act.hold_error),
+                "tau_saturated_samples": list(act.saturated),
+                "tau_rate_limited_samples": list(act.rate_limited),
+                "tau_commanded_max_abs": list(act.commanded_max_abs)}
 
     def unanswered(self) -> list[Out]:
         """What this sample still waits an answer to, to be published again as it was: the
@@ -309,13 +350,13 @@ class PlantNode:
                 self._unanswered_since[j] = None   # the newest sample of the joint is served
             self.late_commands += c.k < self.k
             self.actuator.apply(j, c.phi_p, c.u_nu)
-        tau = self.actuator.torque(t, self.q, self.qd, self._w_hat)
-        self.stopped = _beyond(t, "tau", "N m", tau, self.limits.tau)
+        tau = self.actuator.torque(t, self._q_m, self._qd_m, self._w_hat)   # on the readings
+        self.stopped = _beyond(t, "tau", "N m", self.actuator.commanded, self.limits.tau)
         if self.stopped:
             return []
         self.trace.record(self.q, self.qd, self._qdd, tau, self._x_d, self._e_p, self._e_nu,
                           self._w, self._w_hat, tuple(p for p, _ in self._fired),
-                          tuple(v for _, v in self._fired))
+                          tuple(v for _, v in self._fired), *self._measured)
         truth: list[Out] = ([(TRUTH, None, Truth(self.k, self._x_d, self._e_p, self._e_nu, self._w,
                                                  tau))] if self.truth else [])
         self.q, self.qd = self.arm.step(t, self.q, self.qd, tau, self.h, self.substeps)

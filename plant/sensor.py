@@ -5,9 +5,20 @@ latest event-sampled e_p(t_k); then ETM-nu on e_nu = nu - alpha_nu. Each joint h
 triggers, last events and held law outputs. Both fire at t = 0; with ETC off both fire every
 sample. Which rule decides an event is the trigger's policy (`etc_cosim.core.triggers`, the
 paper's (28)/(38) by default); the law outputs it guards are always the joint's own laws.
+
+What the sensor reads (`Readout`): the encoder's count of q and Gaussian noise on q, q' and q'',
+each draw a pure function of (seed, quantity, sample, joint), never of a process's random state:
+
+    q_m = s round((q + n_q) / s),   q'_m = q' + n_qd,   q''_m = q'' + n_qdd
+
+(s the encoder's step, 0: not quantised; n ~ N(0, sigma^2)). The noise is the arm's vibration
+and the electronics' before the encoder counts. Every reading at the robot is the measured one.
 """
 
 from __future__ import annotations
+
+import hashlib
+import math
 
 from etc_cosim.core.arm import Vec
 from etc_cosim.core.laws import JointLaws
@@ -39,6 +50,7 @@ class Sensor:
         self._phi_nu_k = [0.0] * n    # phi_nu(e_nu(t_k)) of the last ETM-nu event
         self._started = False
         self._force: set[int] = set()
+        self.alpha_nu: Vec = (0.0,) * n   # alpha_nu (26) of the last check, per joint
 
     def force_next(self, joint: int | None = None) -> None:
         """Fire both triggers at the next sample: on every joint (resynchronisation) or one."""
@@ -52,7 +64,7 @@ class Sensor:
         xd, vd, _ = self.traj.at(t)
         force_all = not (self.etc and self._started)
         self._started = True
-        fired, e_p, e_nu = [], [], []
+        fired, e_p, e_nu, alpha = [], [], [], []
         for j, law in enumerate(self.laws):
             force = force_all or j in self._force
             trig_p, trig_nu = self.triggers[j]
@@ -61,7 +73,8 @@ class Sensor:
             p = trig_p.fire(ep, q[j], phi_p - self._phi_p_k[j], part, force)   # (27)-(29)
             if p:
                 self._phi_p_k[j] = phi_p
-            env = qd[j] - (vd[j] + self._phi_p_k[j])  # e_nu = nu - alpha_nu (26)
+            a_nu = vd[j] + self._phi_p_k[j]           # alpha_nu (26)
+            env = qd[j] - a_nu                        # e_nu = nu - alpha_nu
             phi_nu, part = law.nu.phi_and_part(env)
             v = trig_nu.fire(env, qd[j], phi_nu - self._phi_nu_k[j], part, force)  # (37)-(39)
             if v:
@@ -69,5 +82,44 @@ class Sensor:
             fired.append((p, v))
             e_p.append(ep)
             e_nu.append(env)
+            alpha.append(a_nu)
         self._force.clear()
+        self.alpha_nu = tuple(alpha)
         return fired, xd, tuple(e_p), tuple(e_nu)
+
+
+class Readout:
+    """The robot's sensors: quantised, noisy readings of q, q', q'' at sample k.
+
+    Parameters
+    ----------
+    seed
+        The master seed of the draws.
+    q_step, q_noise, qd_noise, qdd_noise
+        Per joint: the encoder's step [rad] and the noise's standard deviations [rad, rad/s,
+        rad/s^2]; 0 is none.
+    """
+
+    def __init__(self, seed: int, q_step: Vec, q_noise: Vec, qd_noise: Vec, qdd_noise: Vec):
+        self.seed = seed
+        self.q_step, self.q_noise, self.qd_noise, self.qdd_noise = q_step, q_noise, qd_noise, \
+            qdd_noise
+
+    def gauss(self, what: str, k: int, joint: int) -> float:
+        """A standard normal draw keyed by (seed, what, k, joint) (Box-Muller on a keyed hash)."""
+        d = hashlib.blake2b(f"{self.seed}/{what}/{k}/{joint}".encode(), digest_size=16).digest()
+        u1 = (int.from_bytes(d[:8], "little") + 1) / 2.0**64          # (0, 1]
+        u2 = int.from_bytes(d[8:], "little") / 2.0**64                # [0, 1)
+        return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+
+    def _noisy(self, what: str, k: int, x: Vec, sigma: Vec) -> Vec:
+        return tuple([v + s * self.gauss(what, k, j) if s > 0 else v
+                      for j, (v, s) in enumerate(zip(x, sigma, strict=True))])
+
+    def read(self, k: int, q: Vec, qd: Vec, qdd: Vec) -> tuple[Vec, Vec, Vec]:
+        """(q_m, q'_m, q''_m) at sample k of the true (q, q', q'')."""
+        qn = self._noisy("q", k, q, self.q_noise)
+        q_m = tuple([s * math.floor(v / s + 0.5) if s > 0 else v
+                     for v, s in zip(qn, self.q_step, strict=True)])
+        return q_m, self._noisy("qd", k, qd, self.qd_noise), self._noisy("qdd", k, qdd,
+                                                                           self.qdd_noise)

@@ -17,31 +17,39 @@ from etc_cosim.core.arm import Vec
 
 COLUMNS = ("q", "qd", "qdd", "tau", "x_d", "e_p", "e_nu", "w", "w_hat", "etm_p", "etm_nu")
 FLAGS = ("etm_p", "etm_nu")
+MEASURED = ("q_meas", "qd_meas", "qdd_meas")   # what the sensors read, when they are not exact
 CHUNK = 256
 
 
-def bytes_per_sample(n_joints: int) -> int:
+def bytes_per_sample(n_joints: int, measured: bool = False) -> int:
     """What one packed row of the trace holds: float64 columns and boolean flags."""
-    return n_joints * (8 * (len(COLUMNS) - len(FLAGS)) + len(FLAGS))
+    floats = len(COLUMNS) - len(FLAGS) + (len(MEASURED) if measured else 0)
+    return n_joints * (8 * floats + len(FLAGS))
 
 
 class Trace:
-    def __init__(self, period_s: float):
+    """q, q', q'' are the arm's true state, e_p and e_nu the true errors; with `measured`, the
+    sensors' readings too (q_meas, qd_meas, qdd_meas: what the triggers, the controller, the
+    servo and the observer got)."""
+
+    def __init__(self, period_s: float, measured: bool = False):
         self.period_s = period_s
+        self.columns = COLUMNS + MEASURED if measured else COLUMNS
         self._n = 0                                    # rows recorded
-        self._packed: dict[str, list[np.ndarray]] = {c: [] for c in COLUMNS}
+        self._packed: dict[str, list[np.ndarray]] = {c: [] for c in self.columns}
         self._full: list[tuple[str, list]] = []        # full chunks of a column, to be packed
         self._fresh()
 
     def _fresh(self) -> None:
-        self.rows: dict[str, list] = {c: [] for c in COLUMNS}
-        self._append = [self.rows[c].append for c in COLUMNS]
+        self.rows: dict[str, list] = {c: [] for c in self.columns}
+        self._append = [self.rows[c].append for c in self.columns]
 
     def record(self, q: Vec, qd: Vec, qdd: Vec, tau: Vec, x_d: Vec, e_p: Vec, e_nu: Vec,
-               w: Vec, w_hat: Vec, etm_p: tuple[bool, ...], etm_nu: tuple[bool, ...]) -> None:
+               w: Vec, w_hat: Vec, etm_p: tuple[bool, ...], etm_nu: tuple[bool, ...],
+               *measured: Vec) -> None:
         for append, value in zip(self._append,
-                                 (q, qd, qdd, tau, x_d, e_p, e_nu, w, w_hat, etm_p, etm_nu),
-                                 strict=True):
+                                 (q, qd, qdd, tau, x_d, e_p, e_nu, w, w_hat, etm_p, etm_nu,
+                                  *measured), strict=True):
             append(value)
         self._n += 1
         if self._full:               # one column per sample: no sample pays for a whole chunk
@@ -67,7 +75,7 @@ class Trace:
         self._full.clear()
         self._fresh()
         out = {"t": np.arange(len(self)) * self.period_s}
-        for c in COLUMNS:
+        for c in self.columns:
             blocks = self._packed[c]
             out[c] = (np.concatenate(blocks) if blocks
                       else np.asarray([], dtype=bool if c in FLAGS else float))

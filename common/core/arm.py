@@ -22,6 +22,16 @@ Mat = tuple[Vec, ...]
 
 
 @dataclass(frozen=True)
+class JointLimits:
+    """A model's own limits per controlled joint (a URDF's <limit>); None where it gives none."""
+
+    effort: tuple[float | None, ...]      # N m (N for a prismatic joint)
+    velocity: tuple[float | None, ...]    # rad/s
+    lower: tuple[float | None, ...]       # rad
+    upper: tuple[float | None, ...]
+
+
+@dataclass(frozen=True)
 class LinkParams:
     """Inertial parameters of the links, one entry per link."""
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from etc_cosim.core.arm import LinkParams, Mat, Vec
+from etc_cosim.core.arm import JointLimits, LinkParams, Mat, Vec
 
 
 class ArmError(ValueError):
@@ -117,6 +117,26 @@ class PinocchioArm:
             qa = np.array(q, dtype=float)
         self._qt, self._qa = q, qa
         return qa
+
+    def joint_limits(self) -> JointLimits:
+        """The URDF's limits of each controlled joint: model.effortLimit, velocityLimit and the
+        position limits (none for a continuous joint); a limit of 0, not finite or beyond
+        1e30 is read as none given (a URDF that leaves it out)."""
+        m = self.model
+
+        def given(v: float) -> float | None:
+            return v if math.isfinite(v) and 0 < abs(v) < 1e30 else None
+
+        effort, velocity, lower, upper = [], [], [], []
+        for iq, iv, circle in self._joints:
+            e, v = given(float(m.effortLimit[iv])), given(float(m.velocityLimit[iv]))
+            effort.append(e if e is not None and e > 0 else None)
+            velocity.append(v if v is not None and v > 0 else None)
+            lo, hi = float(m.lowerPositionLimit[iq]), float(m.upperPositionLimit[iq])
+            ranged = not circle and math.isfinite(lo) and math.isfinite(hi) and lo < hi < 1e30
+            lower.append(lo if ranged else None)
+            upper.append(hi if ranged else None)
+        return JointLimits(tuple(effort), tuple(velocity), tuple(lower), tuple(upper))
 
     def mass(self, q: Vec) -> np.ndarray:
         """M(q), symmetric (CRBA computes the upper triangle; 4.1's binding returns it whole)."""

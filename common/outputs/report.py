@@ -32,10 +32,12 @@ class Report(TypedDict):
     rejections: dict[str, dict[str, int]]   # per receiving node: "link/reason" -> count
     tracking: dict[str, Any]          # |e_p| at check times, at the end, settle times
     observer: dict[str, Any]          # max |w - w_hat| after 5 s, per joint
-    torque: dict[str, Any]            # max |tau| per joint
+    torque: dict[str, Any]            # max |tau| per joint; with limits, samples at them
     wall_time_s: float
     plant: NotRequired[dict[str, Any]]      # the plant's own counters
     arm: NotRequired[dict[str, Any]]        # model, origin, controlled joints, tool frame
+    limits: NotRequired[dict[str, Any]]     # the actuators' and joints' limits, when any
+    sensor: NotRequired[dict[str, Any]]     # the sensors' quantisation and noise, when any
     plugins: NotRequired[list[dict[str, str]]]   # the third-party plugins it ran
     faults: NotRequired[dict[str, Any]]
     stopped: NotRequired[str]               # why the run ended early (it diverged)
@@ -86,9 +88,22 @@ def build(sc: Scenario, trace: dict[str, np.ndarray], ledgers: dict[str, dict[st
         "observer": {"max_abs_error_after_5s": (w_err[late].max(axis=0).tolist()
                                                 if late.any() else [None] * n)},
         "torque": {"max_abs": (np.abs(trace["tau"]).max(axis=0).tolist() if samples
-                               else [None] * n)},
+                               else [None] * n), **_saturation(extra or {})},
         "wall_time_s": wall_time_s,
     })
+
+
+def _saturation(extra: dict[str, Any]) -> dict[str, Any]:
+    """With torque limits: each joint's limits, the samples the actuator clipped to them and
+    the largest torque asked for (the plant's counters)."""
+    lim, pc = extra.get("limits", {}), extra.get("plant")
+    if "tau_max" not in lim:
+        return {}
+    known = pc is not None
+    return {"limit": lim["tau_max"], "rate_limit": lim["tau_rate_max"],
+            "saturated_samples": pc["tau_saturated_samples"] if known else None,
+            "rate_limited_samples": pc["tau_rate_limited_samples"] if known else None,
+            "max_abs_commanded": pc["tau_commanded_max_abs"] if known else None}
 
 
 def _pct(part: float, whole: float) -> float:
@@ -202,6 +217,16 @@ def format_table(r: Mapping[str, Any]) -> str:
                      f"controlled joints: "
                      + ", ".join(f"{j + 1} {name}" for j, name in enumerate(arm["joints"]))
                      + (f"; locked: {', '.join(arm['locked'])}" if arm.get("locked") else ""))
+    lims, sensor = r.get("limits", {}), r.get("sensor")
+    if lims.get("source") == "urdf":
+        lines.append("the URDF's limits: effort at the servo, joint range and speed as safety "
+                     "bounds")
+    if lims.get("resync_ramp_s"):
+        lines.append(f"a returning controller's velocity jump ramped over "
+                     f"{lims['resync_ramp_s']:g} s")
+    if sensor:
+        lines.append("sensors (per joint, 0: exact): " + ", ".join(
+            f"{k} {v}" for k, v in sensor.items()) + "; |e_p| below is the true error")
     lines.append("")
     head = f"{'':34}" + "".join(f"{'joint ' + str(j + 1):>14}" for j in range(n))
     lines.append(head)
@@ -223,6 +248,15 @@ def format_table(r: Mapping[str, Any]) -> str:
     row(f"|e_p| at end ({end}) [rad]", tk["abs_e_p_final"], ".3e")
     row(f"last |e_p| > {tk['settle_tol_rad']:g} rad [s]", tk["settle_time_s"], ".3f")
     row("max |tau| [N m]", r["torque"]["max_abs"], ".3f")
+    tq = r["torque"]
+    if "limit" in tq:
+        n_ = len(tq["limit"])
+        row("tau limit [N m]", tq["limit"], ".3f")
+        if any(v is not None for v in tq["rate_limit"]):
+            row("tau rate limit [N m/s]", tq["rate_limit"], ".1f")
+        row("max |tau| asked for [N m]", tq["max_abs_commanded"] or [None] * n_, ".3f")
+        row("samples at the tau limit", tq["saturated_samples"] or [None] * n_, "d")
+        row("samples at the rate limit", tq["rate_limited_samples"] or [None] * n_, "d")
     row(f"max |w - w_hat| after {OBSERVER_FROM_S:g} s [N m]",
         r["observer"]["max_abs_error_after_5s"], ".3e")
     lines += ["", f"{'link':13}{'sent msgs':>10}{'baseline':>10}{'saved':>9}"

@@ -40,12 +40,14 @@ DATA_EXTRA = "pip install 'etc-cosim[data]'"
 
 # The trace's columns: what each holds, and its unit (per joint, one row per sample).
 UNITS = {"q": "rad", "qd": "rad/s", "qdd": "rad/s^2", "tau": "N m", "x_d": "rad", "e_p": "rad",
-         "e_nu": "rad/s", "w": "N m", "w_hat": "N m", "etm_p": "1", "etm_nu": "1"}
+         "e_nu": "rad/s", "w": "N m", "w_hat": "N m", "etm_p": "1", "etm_nu": "1",
+         "q_meas": "rad", "qd_meas": "rad/s", "qdd_meas": "rad/s^2"}
 MEANING = {"q": "joint position", "qd": "joint velocity", "qdd": "joint acceleration",
            "tau": "applied torque (36)", "x_d": "desired position", "e_p": "position error (24)",
            "e_nu": "velocity error (34)", "w": "lumped disturbance (4)",
            "w_hat": "disturbance estimate (19)", "etm_p": "ETM-p fired (29)",
-           "etm_nu": "ETM-nu fired (39)"}
+           "etm_nu": "ETM-nu fired (39)", "q_meas": "joint position as the encoder read it",
+           "qd_meas": "joint velocity as measured", "qdd_meas": "joint acceleration as measured"}
 
 
 def overrides_of(overrides: Overrides) -> list[str]:
@@ -81,7 +83,7 @@ class Result:
                   "joint": ("joint", np.arange(1, len(names) + 1)),
                   "joint_name": ("joint", list(names))}
         data = {k: (("time", "joint"), self.trace[k], {"units": UNITS[k], "long_name": MEANING[k]})
-                for k in UNITS}
+                for k in UNITS if k in self.trace}
         return xr.Dataset(data, coords=coords,
                           attrs={"run_id": self.scenario.run.run_id,
                                  "transport": self.report["scenario"]["transport"],
@@ -91,7 +93,7 @@ class Result:
         """The trace as a pandas DataFrame: one row per sample, a column per quantity and joint
         (`q_1`, `q_2`, ...), the time in seconds as its index."""
         pd = _need("pandas")
-        cols = {f"{k}_{j + 1}": self.trace[k][:, j] for k in UNITS
+        cols = {f"{k}_{j + 1}": self.trace[k][:, j] for k in UNITS if k in self.trace
                 for j in range(self.trace[k].shape[1])}
         return pd.DataFrame(cols, index=pd.Index(self.trace["t"], name="time_s"))
 

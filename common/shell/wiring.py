@@ -5,23 +5,25 @@ The nodes never read the scenario: the shell builds their parts here and hands t
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
+from dataclasses import asdict, replace
 from typing import Any
 
 from etc_cosim.config import ConfigError, Scenario
 from etc_cosim.controller.node import ControllerNode
-from etc_cosim.core.arm import ArmModel, LinkParams, TwoLinkArm
+from etc_cosim.core.arm import ArmModel, JointLimits, LinkParams, TwoLinkArm
 from etc_cosim.core.laws import JointLaws
 from etc_cosim.core.params import per_joint
 from etc_cosim.core.plugins import NU, LawContext, ObserverContext, P, Trigger, TriggerContext
 from etc_cosim.core.trajectory import SumOfSines
 from etc_cosim.observer.node import ObserverNode
 from etc_cosim.plant import trace
-from etc_cosim.plant.actuator import Actuator
+from etc_cosim.plant.actuator import Actuator, TorqueLimits
 from etc_cosim.plant.disturbance import Disturbance
 from etc_cosim.plant.dynamics import TrueArm
 from etc_cosim.plant.node import Limits, PlantNode
-from etc_cosim.plant.sensor import Sensor
+from etc_cosim.plant.sensor import Readout, Sensor
 from etc_cosim.protocol import COMMAND, OBSERVER, SAMPLE, Node
 from etc_cosim.registry import LAWS, OBSERVERS, REGISTRIES, TRIGGERS
 from etc_cosim.wire.impair import LinkModel
@@ -130,6 +132,7 @@ def check(sc: Scenario) -> None:
     had is refused before any process starts (a ConfigError naming it)."""
     triggers(sc, joint_laws(sc))
     observer(sc)
+    torque_limits(sc, arm_model(sc))
 
 
 def plugins_in_use(sc: Scenario) -> list[tuple[str, str]]:
@@ -148,10 +151,19 @@ def report_extra(sc: Scenario, model: ArmModel) -> dict[str, Any]:
     """What the report says of a run beyond its figures: the arm, and the plugins that are not
     this distribution's own (the paper's scheme names none)."""
     extra: dict[str, Any] = {"arm": arm_report(sc, model)}
+    lims = limits_report(sc, model)
+    if lims:
+        extra["limits"] = lims
+    if sc.sensor.active:
+        extra["sensor"] = _as_plain(sc.sensor)
     plugins = [m for m in manifest(sc) if m["distribution"] != "etc-cosim"]
     if plugins:
         extra["plugins"] = plugins
     return extra
+
+
+def _as_plain(cfg: Any) -> dict[str, Any]:
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(cfg).items()}
 
 
 def impairments(sc: Scenario, links: tuple[str, ...]) -> dict[str, LinkModel]:
@@ -172,7 +184,8 @@ def command_delay(sc: Scenario) -> Callable[[int, int], int] | None:
 
 def check_trace_budget(sc: Scenario) -> None:
     """Refuse, before anything runs, a run whose trace would not fit its memory budget."""
-    need_mb = sc.run.samples * trace.bytes_per_sample(sc.n_joints) / 2**20
+    need_mb = (sc.run.samples * trace.bytes_per_sample(sc.n_joints, sc.sensor.active)
+               / 2**20)
     if need_mb > sc.run.max_trace_mb:
         raise ConfigError(f"run.duration_s = {sc.run.duration_s!r}: its trace of "
                           f"{sc.run.samples:,} samples would need {need_mb:,.0f} MB, more than "
@@ -188,13 +201,64 @@ def plant(sc: Scenario, lockstep: bool = True, truth: bool = False) -> PlantNode
     sensor = Sensor(traj, laws, sc.trigger.etc, triggers(sc, laws))
     n, c = sc.n_joints, sc.control
     actuator = Actuator(model, traj, sc.run.period_s, c.initial_jump,
-                        per_joint(c.brake_kp, n), per_joint(c.brake_kd, n))
+                        per_joint(c.brake_kp, n), per_joint(c.brake_kd, n),
+                        limits=torque_limits(sc, model),
+                        resync_ramp_s=sc.actuator.resync_ramp_s)
     return PlantNode(TrueArm(model, dist), sensor, actuator, period_s=sc.run.period_s,
                      substeps=sc.run.substeps, samples=sc.run.samples, q0=sc.initial.q,
                      qd0=sc.initial.qd, lockstep=lockstep, truth=truth,
                      resend_after=sc.trigger.resend_after,
                      on_controller_loss=sc.control.on_controller_loss,
-                     command_delay=command_delay(sc), limits=limits(sc), outage=outage(sc))
+                     command_delay=command_delay(sc), limits=limits(sc, model),
+                     outage=outage(sc), readout=readout(sc))
+
+
+def readout(sc: Scenario) -> Readout | None:
+    """The sensors' quantisation and noise, or None when they read exactly (the default)."""
+    s, n = sc.sensor, sc.n_joints
+    if not s.active:
+        return None
+    return Readout(s.seed, per_joint(s.q_resolution, n), per_joint(s.q_noise, n),
+                   per_joint(s.qd_noise, n), per_joint(s.qdd_noise, n))
+
+
+def joint_limits(sc: Scenario, model: ArmModel) -> JointLimits | None:
+    """The URDF's own limits of the controlled joints, with `arm.urdf_limits`."""
+    if not sc.arm.urdf_limits:
+        return None
+    return model.joint_limits()   # type: ignore[attr-defined]   # urdf arms only (config)
+
+
+def _limit(value: float | None) -> float:
+    return math.inf if value is None or value <= 0 else value
+
+
+def torque_limits(sc: Scenario, model: ArmModel) -> TorqueLimits | None:
+    """Per joint |tau| and |tau'| bounds: actuator.tau_max (or, where it is 0, the URDF's effort
+    limit with arm.urdf_limits) and actuator.tau_rate_max; None when nothing is limited."""
+    a, n = sc.actuator, sc.n_joints
+    tau = [_limit(v) for v in per_joint(a.tau_max, n)]
+    urdf = joint_limits(sc, model)
+    if urdf is not None:
+        tau = [t if t < math.inf else _limit(e) for t, e in zip(tau, urdf.effort, strict=True)]
+    lim = TorqueLimits(tuple(tau), tuple(_limit(v) for v in per_joint(a.tau_rate_max, n)))
+    return lim if lim.active else None
+
+
+def limits_report(sc: Scenario, model: ArmModel) -> dict[str, Any]:
+    """What the report says of the actuators' and joints' limits (empty: none)."""
+    out: dict[str, Any] = {}
+    lim = torque_limits(sc, model)
+    if lim is not None:
+        out["tau_max"] = [None if v == math.inf else v for v in lim.tau_max]
+        out["tau_rate_max"] = [None if v == math.inf else v for v in lim.rate_max]
+    if sc.actuator.resync_ramp_s:
+        out["resync_ramp_s"] = sc.actuator.resync_ramp_s
+    urdf = joint_limits(sc, model)
+    if urdf is not None:
+        out.update(source="urdf", q_min=list(urdf.lower), q_max=list(urdf.upper),
+                   qd_max=list(urdf.velocity))
+    return out
 
 
 def outage(sc: Scenario) -> tuple[int, int] | None:
@@ -203,9 +267,21 @@ def outage(sc: Scenario) -> tuple[int, int] | None:
     return (round(away[0] / sc.run.period_s), round(away[1] / sc.run.period_s)) if away else None
 
 
-def limits(sc: Scenario) -> Limits:
+def limits(sc: Scenario, model: ArmModel | None = None) -> Limits:
+    """The plant's bounds: [safety], and with arm.urdf_limits each joint's range and top speed
+    from the URDF (where it gives them)."""
     s = sc.safety
-    return Limits(q=s.max_abs_q, qd=s.max_abs_qd, tau=s.max_abs_tau, wire=MAX_ABS)
+    base = Limits(q=s.max_abs_q, qd=s.max_abs_qd, tau=s.max_abs_tau, wire=MAX_ABS)
+    urdf = joint_limits(sc, model) if model is not None else None
+    if urdf is None:
+        return base
+
+    def bound(v: float | None, default: float) -> float:
+        return default if v is None else v
+
+    return replace(base, q_min=tuple(bound(v, -math.inf) for v in urdf.lower),
+                   q_max=tuple(bound(v, math.inf) for v in urdf.upper),
+                   qd_max=tuple(_limit(v) for v in urdf.velocity), source="the URDF's limit")
 
 
 def disturbance(sc: Scenario) -> Disturbance | None:
