@@ -77,7 +77,7 @@ class Actuator:
         self.kp = brake_kp or (100.0,) * n
         self.kd = brake_kd or (20.0,) * n
         self.safe: str | None = None             # the safe policy in force, if any
-        self.q_hold: Vec = (0.0,) * n
+        self._hold: Vec | None = None            # q_hold, once known
         self.hold_error = [0.0] * n              # the brake's worst |q - q_hold| so far
         self._resync: set[int] = set()           # joints whose first phi_p after an outage
         self._from_velocity: set[int] = set()    # ... jumps from the arm's actual velocity
@@ -94,12 +94,18 @@ class Actuator:
         self.rate_limited = [0] * n              # samples held to the rate limit, per joint
         self.commanded_max_abs = [0.0] * n       # the largest |commanded tau| (with limits)
 
-    def engage(self, policy: str, q: Vec) -> None:
-        """The controller is away: run `policy` from now on, holding `q` if it brakes."""
+    def engage(self, policy: str, q: Vec | None = None) -> None:
+        """The controller is away: run `policy` from now on, holding `q` if it brakes (None: the
+        first reading it brakes on, that of the sample the fault is acted on)."""
         if policy not in SAFE_POLICIES:
             raise ValueError(f"control.on_controller_loss: unknown policy {policy!r}")
-        self.safe, self.q_hold = policy, q
+        self.safe, self._hold = policy, q
         self._ramp.clear()
+
+    @property
+    def q_hold(self) -> Vec | None:
+        """The configuration the brake holds (None before it has braked)."""
+        return self._hold
 
     def release(self) -> None:
         """The controller is back: its commands rule again. The first new phi_p of each joint
@@ -177,10 +183,12 @@ class Actuator:
                                                strict=True))
         if self.safe == "brake":
             self._jump = [0.0] * len(q)
+            if self._hold is None:
+                self._hold = q
             self.hold_error = [max(e, abs(x - x0))
-                               for e, x, x0 in zip(self.hold_error, q, self.q_hold, strict=True)]
+                               for e, x, x0 in zip(self.hold_error, q, self._hold, strict=True)]
             a = tuple(-kp * (x - x0) - kd * v
-                      for kp, kd, x, x0, v in zip(self.kp, self.kd, q, self.q_hold, qd,
+                      for kp, kd, x, x0, v in zip(self.kp, self.kd, q, self._hold, qd,
                                                   strict=True))
             return tuple(f - w for f, w in zip(self.model.inverse(q, qd, a), w_hat,  # (brake)
                                                strict=True))

@@ -68,12 +68,12 @@ def _beyond(t: float, name: str, unit: str, values: Vec, bound: float) -> str | 
 
 def _outside(t: float, q: Vec, qd: Vec, lim: Limits) -> str | None:
     """Why the arm broke one of its joints' own bounds, or None."""
-    for j, (x, lo, hi) in enumerate(zip(q, lim.q_min, lim.q_max)):
+    for j, (x, lo, hi) in enumerate(zip(q, lim.q_min, lim.q_max, strict=True)):
         if not lo <= x <= hi:
             side, bound = ("<", lo) if x < lo else (">", hi)
             return (f"the arm left its joint range at t = {t:.3f} s: q{j + 1} = {x:.4g} rad "
                     f"{side} {bound:g} ({lim.source})")
-    for j, (v, top) in enumerate(zip(qd, lim.qd_max)):
+    for j, (v, top) in enumerate(zip(qd, lim.qd_max, strict=True)):
         if not abs(v) <= top:
             return (f"the arm broke a joint speed limit at t = {t:.3f} s: |q'{j + 1}| = "
                     f"{abs(v):.4g} rad/s > {top:g} ({lim.source})")
@@ -280,7 +280,7 @@ class PlantNode:
     def _controller_gone(self) -> None:
         self.controller_up = False
         self._outstanding = [0] * len(self._outstanding)   # no answer will come
-        self.actuator.engage(self.on_loss, self._q_m)
+        self.actuator.engage(self.on_loss)   # the brake holds its first reading
 
     def _controller_back(self) -> None:
         self.controller_up = True

@@ -99,11 +99,14 @@ def _saturation(extra: dict[str, Any]) -> dict[str, Any]:
     lim, pc = extra.get("limits", {}), extra.get("plant")
     if "tau_max" not in lim:
         return {}
-    known = pc is not None
+
+    def counted(key: str) -> Any:
+        return None if pc is None else pc[key]
+
     return {"limit": lim["tau_max"], "rate_limit": lim["tau_rate_max"],
-            "saturated_samples": pc["tau_saturated_samples"] if known else None,
-            "rate_limited_samples": pc["tau_rate_limited_samples"] if known else None,
-            "max_abs_commanded": pc["tau_commanded_max_abs"] if known else None}
+            "saturated_samples": counted("tau_saturated_samples"),
+            "rate_limited_samples": counted("tau_rate_limited_samples"),
+            "max_abs_commanded": counted("tau_commanded_max_abs")}
 
 
 def _pct(part: float, whole: float) -> float:

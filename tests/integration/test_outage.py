@@ -32,11 +32,19 @@ def test_the_brake_holds_the_arm_within_0_05_rad_for_30_s_and_the_run_converges_
     assert max(rep["tracking"]["abs_e_p_final"]) <= 1e-3
 
 
-@pytest.mark.parametrize("policy", ["hold", "gravity"])
-def test_the_other_policies_do_not_hold_the_arm(brake, policy):
-    other = run_memory(config.load(None, [AWAY, f'control.on_controller_loss="{policy}"']))
+def test_holding_the_last_commands_does_not_hold_the_arm(brake):
+    other = run_memory(config.load(None, [AWAY, 'control.on_controller_loss="hold"']))
     drift = np.abs(other.trace["q"][5000:35000] - other.trace["q"][5000]).max()
     assert drift > 10 * max(brake.report["plant"]["brake_max_abs_hold_error"])
+
+
+def test_damped_gravity_compensation_brings_the_arm_to_rest_where_the_fault_found_it(brake):
+    """Without its damping the arm drifted 5.3 rad in the 30 s; with it, 0.007 rad."""
+    other = run_memory(config.load(None, [AWAY, 'control.on_controller_loss="gravity"']))
+    drift = np.abs(other.trace["q"][5000:35000] - other.trace["q"][5000]).max()
+    assert drift <= 0.02
+    assert np.abs(other.trace["qd"][5500:35000]).max() <= 1e-3
+    assert max(other.report["tracking"]["abs_e_p_final"]) <= 1e-3
 
 
 def test_a_scripted_outage_over_zenoh_equals_the_memory_run(tmp_path):

@@ -33,6 +33,11 @@ VARIANTS = {
     "no_etc": ["--set", "trigger.etc=false"],
     "rho_0.01": ["--set", "trigger.paper.rho_p=[0.01, 0.01]",
                  "--set", "trigger.paper.rho_nu=[0.01, 0.01]"],
+    # a real arm's sensors and actuators: every noise draw and every clipped torque the same
+    "noisy_limited": ["--set", "sensor.q_noise=1e-4", "--set", "sensor.qd_noise=1e-3",
+                      "--set", "sensor.qdd_noise=0.05", "--set", "sensor.q_resolution=2e-5",
+                      "--set", "sensor.seed=5", "--set", "actuator.tau_max=[20.0, 6.0]",
+                      "--set", "actuator.tau_rate_max=20000"],
 }
 
 

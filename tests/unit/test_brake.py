@@ -38,9 +38,13 @@ def test_gravity_and_hold_policies():
     normal = a.torque(0.1, Q, QD, W_HAT)
     a.engage("hold", Q)
     assert a.torque(0.1, Q, QD, W_HAT) == normal      # the last commands, every term fresh
-    a.engage("gravity", Q)
-    _, G = MODEL.bias(Q, QD)
-    assert a.torque(0.1, Q, QD, W_HAT) == tuple(g - w for g, w in zip(G, W_HAT, strict=True))
+    a.engage("gravity", Q)          # gravity compensation with the brake's damping
+    damped = MODEL.inverse(Q, QD, (-20.0 * QD[0], -10.0 * QD[1]))
+    assert a.torque(0.1, Q, QD, W_HAT) == tuple(f - w for f, w in zip(damped, W_HAT,
+                                                                       strict=True))
+    _, G = MODEL.bias(Q, (0.0, 0.0))   # at rest: G - w_hat
+    assert a.torque(0.1, Q, (0.0, 0.0), W_HAT) == pytest.approx(
+        [g - w for g, w in zip(G, W_HAT, strict=True)], rel=1e-14)
 
 
 def test_after_release_the_first_new_phi_p_jumps_from_the_arms_velocity():
