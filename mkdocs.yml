@@ -65,6 +65,7 @@ nav:
       - Impairments and faults: faults.md
       - Sweeps and Monte Carlo: studies.md
       - Any arm: robots.md
+      - "A real arm: limits and noise": real-arm.md
   - The system:
       - Design: design.md
       - Choices: choices.md

@@ -125,15 +125,14 @@ class PinocchioArm:
         m = self.model
 
         def given(v: float) -> float | None:
-            return v if math.isfinite(v) and 0 < abs(v) < 1e30 else None
+            return v if 0 < v < 1e30 else None     # NaN is none either
 
         effort, velocity, lower, upper = [], [], [], []
         for iq, iv, circle in self._joints:
-            e, v = given(float(m.effortLimit[iv])), given(float(m.velocityLimit[iv]))
-            effort.append(e if e is not None and e > 0 else None)
-            velocity.append(v if v is not None and v > 0 else None)
+            effort.append(given(float(m.effortLimit[iv])))
+            velocity.append(given(float(m.velocityLimit[iv])))
             lo, hi = float(m.lowerPositionLimit[iq]), float(m.upperPositionLimit[iq])
-            ranged = not circle and math.isfinite(lo) and math.isfinite(hi) and lo < hi < 1e30
+            ranged = not circle and -1e30 < lo < hi < 1e30
             lower.append(lo if ranged else None)
             upper.append(hi if ranged else None)
         return JointLimits(tuple(effort), tuple(velocity), tuple(lower), tuple(upper))

@@ -255,11 +255,13 @@ def format_table(r: Mapping[str, Any]) -> str:
     if "limit" in tq:
         n_ = len(tq["limit"])
         row("tau limit [N m]", tq["limit"], ".3f")
-        if any(v is not None for v in tq["rate_limit"]):
+        rated = any(v is not None for v in tq["rate_limit"])
+        if rated:
             row("tau rate limit [N m/s]", tq["rate_limit"], ".1f")
         row("max |tau| asked for [N m]", tq["max_abs_commanded"] or [None] * n_, ".3f")
         row("samples at the tau limit", tq["saturated_samples"] or [None] * n_, "d")
-        row("samples at the rate limit", tq["rate_limited_samples"] or [None] * n_, "d")
+        if rated:
+            row("samples at the rate limit", tq["rate_limited_samples"] or [None] * n_, "d")
     row(f"max |w - w_hat| after {OBSERVER_FROM_S:g} s [N m]",
         r["observer"]["max_abs_error_after_5s"], ".3e")
     lines += ["", f"{'link':13}{'sent msgs':>10}{'baseline':>10}{'saved':>9}"

@@ -160,6 +160,15 @@ def test_with_the_ramp_the_resync_stays_within_the_limits_and_the_arm_converges_
     assert np.abs(impulse.trace["e_p"][-1]).max() > 0.05
 
 
+def test_with_noisy_readings_the_brake_holds_the_arm_where_the_fault_found_it():
+    out = run_memory(config.load(None, ["run.duration_s=2.5", "faults.controller_away_s=[1, 2.5]",
+                                        *NOISE]))
+    tr = out.trace
+    away = tr["t"] >= 1.0
+    assert np.abs(tr["q"][away] - tr["q"][away][0]).max() < 0.01
+    assert max(out.report["plant"]["brake_max_abs_hold_error"]) < 0.01
+
+
 def test_the_gravity_policy_is_damped_the_arm_comes_to_rest_where_the_fault_found_it():
     sets = ["run.duration_s=4", "faults.controller_away_s=[1, 4]",
             "control.on_controller_loss=gravity"]
@@ -196,3 +205,42 @@ def test_a_urdf_arm_beyond_its_joint_range_or_speed_stops_the_run(setting, reaso
     assert reason in out.report["stopped"] and "the URDF's limit" in out.report["stopped"]
     free = run_memory(config.load(PANDA, ["run.duration_s=0.01", setting]))
     assert "stopped" not in free.report                        # off by default
+
+
+@pytest.mark.slow
+@robots
+def test_the_panda_within_its_urdf_limits_runs_as_before_and_converges():
+    """Its URDF's limits never bind on the shipped scenario: not one sample clipped, the trace
+    the same bit for bit, every joint within 1e-3 rad at 40 s."""
+    limited = run_memory(config.load(PANDA, ["arm.urdf_limits=true"]))
+    free = run_memory(config.load(PANDA))
+    tq = limited.report["torque"]
+    assert (np.abs(limited.trace["tau"]) <= np.array(tq["limit"])).all()
+    assert tq["saturated_samples"] == [0] * 7
+    assert max(limited.report["tracking"]["abs_e_p_final"]) < 1e-3
+    for k in free.trace:
+        assert limited.trace[k].tobytes() == free.trace[k].tobytes(), k
+
+
+@pytest.mark.slow
+@robots
+def test_the_panda_resynchronised_after_30_s_stays_within_its_limits_and_converges_again():
+    """Without the ramp the return asks up to 406 N m of 87 and the arm is 0.085 rad off at
+    40 s; ramped over 0.2 s it asks at most 76 N m and every joint ends within 1e-3 rad."""
+    out = run_memory(config.load(PANDA, ["arm.urdf_limits=true", "faults.controller_away_s=[5, 35]",
+                                         "actuator.resync_ramp_s=0.2"]))
+    tq = out.report["torque"]
+    assert tq["saturated_samples"] == [0] * 7
+    assert (np.abs(out.trace["tau"]) <= np.array(tq["limit"])).all()
+    assert max(out.report["tracking"]["abs_e_p_final"]) < 1e-3
+
+
+@pytest.mark.slow
+def test_the_paper_arm_resynchronised_after_30_s_within_40_and_15_n_m_converges_again():
+    sets = ["faults.controller_away_s=[5, 35]", "actuator.tau_max=[40, 15]"]
+    ramped = run_memory(config.load(None, [*sets, "actuator.resync_ramp_s=0.2"]))
+    impulse = run_memory(config.load(None, sets))
+    assert ramped.report["torque"]["saturated_samples"] == [0, 0]
+    assert np.abs(ramped.trace["e_p"][ramped.trace["t"] >= 36.0]).max() < 1e-3
+    assert sum(impulse.report["torque"]["saturated_samples"]) > 0
+    assert max(impulse.report["tracking"]["abs_e_p_final"]) > 0.01

@@ -211,3 +211,15 @@ def test_controlled_joints_can_be_chosen_and_the_rest_are_locked():
     assert ur.joint_names == ("shoulder_lift_joint", "elbow_joint")
     assert set(ur.locked) == {"shoulder_pan_joint", "wrist_1_joint", "wrist_2_joint",
                               "wrist_3_joint"}
+
+
+def test_joint_limits_are_the_urdfs_own_and_none_where_it_gives_none():
+    panda = pa.from_robot("panda").joint_limits()
+    assert panda.effort == (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
+    assert panda.velocity == (2.175,) * 4 + (2.61,) * 3
+    assert panda.lower[3] == -3.0718 and panda.upper[3] == -0.0698
+    kinova = pa.from_robot("kinova").joint_limits()       # continuous joints: no range
+    assert kinova.lower[0] is None and kinova.upper[0] is None and kinova.effort[0] == 40.0
+    assert kinova.lower[1] is not None
+    bare = pa.from_robot("double_pendulum").joint_limits()  # a URDF without <limit> values
+    assert bare.effort == bare.velocity == bare.lower == bare.upper == (None, None)
