@@ -13,11 +13,12 @@ each draw a pure function of (seed, quantity, sample, joint), never of a process
 
 (s the encoder's step, 0: not quantised; n ~ N(0, sigma^2)). The noise is the arm's vibration
 and the electronics' before the encoder counts. Every reading at the robot is the measured one.
+A draw is Box-Muller on two uniforms from SplitMix64 finalisers of (seed, quantity) and (k,
+joint): integer arithmetic only, the same on every machine and in every process.
 """
 
 from __future__ import annotations
 
-import hashlib
 import math
 
 from etc_cosim.core.arm import Vec
@@ -88,6 +89,18 @@ class Sensor:
         return fired, xd, tuple(e_p), tuple(e_nu)
 
 
+_M64 = (1 << 64) - 1
+_QUANTITY = {"q": 1, "qd": 2, "qdd": 3}
+
+
+def _mix(x: int) -> int:
+    """SplitMix64's step and finaliser (Steele, Lea, Flood 2014): a bijection of 64-bit words."""
+    x = (x + 0x9E3779B97F4A7C15) & _M64
+    x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & _M64
+    x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & _M64
+    return x ^ (x >> 31)
+
+
 class Readout:
     """The robot's sensors: quantised, noisy readings of q, q', q'' at sample k.
 
@@ -102,14 +115,15 @@ class Readout:
 
     def __init__(self, seed: int, q_step: Vec, q_noise: Vec, qd_noise: Vec, qdd_noise: Vec):
         self.seed = seed
+        self._keys = {what: _mix((seed << 2) | i) for what, i in _QUANTITY.items()}
         self.q_step, self.q_noise, self.qd_noise, self.qdd_noise = q_step, q_noise, qd_noise, \
             qdd_noise
 
     def gauss(self, what: str, k: int, joint: int) -> float:
-        """A standard normal draw keyed by (seed, what, k, joint) (Box-Muller on a keyed hash)."""
-        d = hashlib.blake2b(f"{self.seed}/{what}/{k}/{joint}".encode(), digest_size=16).digest()
-        u1 = (int.from_bytes(d[:8], "little") + 1) / 2.0**64          # (0, 1]
-        u2 = int.from_bytes(d[8:], "little") / 2.0**64                # [0, 1)
+        """A standard normal draw keyed by (seed, what, k, joint)."""
+        h = _mix(self._keys[what] ^ ((k << 12) | joint))   # k < 2^52, joint < 4096
+        u1 = ((h >> 11) + 1) * 2.0**-53                 # (0, 1]
+        u2 = (_mix(h) >> 11) * 2.0**-53                 # [0, 1)
         return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
 
     def _noisy(self, what: str, k: int, x: Vec, sigma: Vec) -> Vec:

@@ -79,6 +79,10 @@ def _applies(sc: Scenario) -> str:
         diffs.append(f"observer.kind = {sc.observer.kind!r}")
     if not sc.trigger.etc:
         diffs.append("ETC is off")
+    if sc.sensor.active:        # the bounds assume exact readings and any torque
+        diffs.append("the sensors are noisy or quantised")
+    if sc.actuator.limited or sc.arm.urdf_limits:
+        diffs.append("the actuators are limited")
     return "; ".join(diffs)
 
 
