@@ -18,6 +18,8 @@ from etc_cosim import config
 from etc_cosim.shell.reference import run_memory
 from tests.helpers import assert_bitwise_equal, cli, load_run
 
+pytestmark = pytest.mark.xdist_group("monitor")   # its module fixtures: once, on one worker
+
 H_NS = 1_000_000     # the scenario's period, 1 ms, in the sim_time timeline's nanoseconds
 LINKS = ("measurement", "estimate", "sample", "command")
 
@@ -135,7 +137,7 @@ def test_the_monitors_own_counts_equal_the_nodes_counters(recorded):
         assert counts["links"][link] == {
             "heard_messages": sent["sent_messages"], "heard_bytes": sent["sent_bytes"],
             "sent_messages": sent["sent_messages"], "sent_bytes": sent["sent_bytes"],
-            "agree": True}, link
+            "agree": True, "heard_again_messages": sent["resent_messages"]}, link
 
 
 def test_listening_changes_nothing(recorded):

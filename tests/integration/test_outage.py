@@ -11,6 +11,8 @@ from etc_cosim import config
 from etc_cosim.shell.reference import run_memory
 from tests.helpers import assert_bitwise_equal, cli, counters, load_run
 
+pytestmark = pytest.mark.xdist_group("outage")   # its module fixtures: once, on one worker
+
 AWAY = "faults.controller_away_s=[5, 35]"     # 30 s of a 40 s run
 
 
@@ -33,17 +35,28 @@ def test_the_brake_holds_the_arm_within_0_05_rad_for_30_s_and_the_run_converges_
 
 
 def test_holding_the_last_commands_does_not_hold_the_arm(brake):
-    other = run_memory(config.load(None, [AWAY, 'control.on_controller_loss="hold"']))
+    # the first 3 s of the outage: it drifts 0.96 rad (0.34 within 1 s)
+    other = run_memory(config.load(None, [AWAY, 'control.on_controller_loss="hold"',
+                                          "run.duration_s=8"]))
     drift = np.abs(other.trace["q"][5000:35000] - other.trace["q"][5000]).max()
     assert drift > 10 * max(brake.report["plant"]["brake_max_abs_hold_error"])
 
 
-def test_damped_gravity_compensation_brings_the_arm_to_rest_where_the_fault_found_it(brake):
-    """Without its damping the arm drifted 5.3 rad in the 30 s; with it, 0.007 rad."""
+def test_damped_gravity_compensation_brings_the_arm_to_rest_where_the_fault_found_it():
+    """Without its damping the arm drifted 0.51 rad in the first 3 s (5.3 rad in 30 s); with
+    it, it is at rest within 0.5 s and 0.007 rad from where the fault found it."""
+    other = run_memory(config.load(None, [AWAY, 'control.on_controller_loss="gravity"',
+                                          "run.duration_s=8"]))
+    drift = np.abs(other.trace["q"][5000:] - other.trace["q"][5000]).max()
+    assert drift <= 0.02
+    assert np.abs(other.trace["qd"][5500:]).max() <= 1e-3
+
+
+@pytest.mark.slow
+def test_after_30_s_of_damped_gravity_compensation_the_arm_converges_again():
     other = run_memory(config.load(None, [AWAY, 'control.on_controller_loss="gravity"']))
     drift = np.abs(other.trace["q"][5000:35000] - other.trace["q"][5000]).max()
     assert drift <= 0.02
-    assert np.abs(other.trace["qd"][5500:35000]).max() <= 1e-3
     assert max(other.report["tracking"]["abs_e_p_final"]) <= 1e-3
 
 
