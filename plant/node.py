@@ -300,16 +300,19 @@ class PlantNode:
 
     def counters(self) -> dict[str, int | list[float] | list[int]]:
         act = self.actuator
-        return {"samples_measured": self.measured,
-                "resends": self.resends, "outage_samples": self.outage_samples,
-                "estimates_missing": self.estimates_missing,
-                "late_estimates": self.late_estimates, "late_commands": self.late_commands,
-                "reordered_commands": self.reordered_commands,
-                "commands_in_flight_at_end": len(self._pending),
-                "brake_max_abs_hold_error": list(act.hold_error),
-                "tau_saturated_samples": list(act.saturated),
-                "tau_rate_limited_samples": list(act.rate_limited),
-                "tau_commanded_max_abs": list(act.commanded_max_abs)}
+        out: dict[str, int | list[float] | list[int]] = {
+            "samples_measured": self.measured,
+            "resends": self.resends, "outage_samples": self.outage_samples,
+            "estimates_missing": self.estimates_missing,
+            "late_estimates": self.late_estimates, "late_commands": self.late_commands,
+            "reordered_commands": self.reordered_commands,
+            "commands_in_flight_at_end": len(self._pending),
+            "brake_max_abs_hold_error": list(act.hold_error)}
+        if act.limits is not None:     # without limits the report is the one it always was
+            out.update(tau_saturated_samples=list(act.saturated),
+                       tau_rate_limited_samples=list(act.rate_limited),
+                       tau_commanded_max_abs=list(act.commanded_max_abs))
+        return out
 
     def unanswered(self) -> list[Out]:
         """What this sample still waits an answer to, to be published again as it was: the

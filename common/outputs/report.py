@@ -101,7 +101,7 @@ def _saturation(extra: dict[str, Any]) -> dict[str, Any]:
         return {}
 
     def counted(key: str) -> Any:
-        return None if pc is None else pc[key]
+        return None if pc is None else pc.get(key)
 
     return {"limit": lim["tau_max"], "rate_limit": lim["tau_rate_max"],
             "saturated_samples": counted("tau_saturated_samples"),
