@@ -6,8 +6,10 @@ from __future__ import annotations
 import pytest
 
 from etc_cosim import config
+from etc_cosim.plant.trace import COLUMNS
 from etc_cosim.shell import wiring
 from etc_cosim.shell.cli import main
+from etc_cosim.shell.reference import run_memory
 
 
 def test_every_new_model_is_off_by_default():
@@ -16,6 +18,17 @@ def test_every_new_model_is_off_by_default():
     assert sc.actuator.resync_ramp_s == 0.0 and sc.control.on_controller_loss == "brake"
     assert wiring.torque_limits(sc, wiring.arm_model(sc)) is None
     assert wiring.readout(sc) is None
+
+
+def test_off_by_default_the_report_and_the_trace_hold_what_they_always_held():
+    """No limit, no noise: no key of theirs in the report, no column of readings in the trace
+    (the default run's outputs stay byte for byte those of a tree without them)."""
+    out = run_memory(config.load(None, ["run.duration_s=0.05"]))
+    rep = out.report
+    assert "limits" not in rep and "sensor" not in rep
+    assert set(rep["torque"]) == {"max_abs"}
+    assert not [k for k in rep["plant"] if k.startswith("tau_")]
+    assert set(out.trace) == {"t", *COLUMNS}
 
 
 @pytest.mark.parametrize(("setting", "named"), [
@@ -44,14 +57,24 @@ def test_a_bad_limit_or_noise_level_is_refused_naming_the_field(setting, named):
 
 
 @pytest.mark.parametrize(("setting", "named"), [
-    ("actuator.tau_max=-1", "actuator.tau_max"),
-    ("actuator.tau_rate_max=nan", "actuator.tau_rate_max"),
-    ("sensor.q_noise=5", "sensor.q_noise"),
+    ("actuator.tau_max=-1", "actuator.tau_max = -1.0"),
+    ("actuator.tau_max=[20.0, nan]", "actuator.tau_max[1] = nan"),
+    ("actuator.tau_rate_max=nan", "actuator.tau_rate_max = nan"),
+    ("sensor.q_noise=5", "sensor.q_noise = 5.0"),
+    ("sensor.qdd_noise=-0.1", "sensor.qdd_noise = -0.1"),
 ])
 def test_the_command_line_refuses_them_with_exit_2(capsys, setting, named):
     assert main(["run", "--transport", "memory", "--set", setting]) == 2
     err = capsys.readouterr().err
     assert named in err and "Traceback" not in err
+
+
+def test_a_scenario_file_with_a_bad_limit_is_refused_with_exit_2(capsys, tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[actuator]\ntau_max = [20.0, -3.0]\n")
+    assert main(["run", "--transport", "memory", "--scenario", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "actuator.tau_max = (20.0, -3.0)" in err and "Traceback" not in err
 
 
 def test_zero_is_no_limit_and_limits_are_per_joint():
