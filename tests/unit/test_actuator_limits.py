@@ -32,23 +32,26 @@ def test_without_limits_the_torque_is_36_as_asked_and_nothing_is_counted():
     assert unlimited.limits is None and unlimited.saturated == [0, 0]
 
 
-def test_a_torque_beyond_its_joints_limit_is_clipped_and_counted_that_joint_alone():
-    asked = _actuator().torque(0.0, Q, QD, W_HAT)
+@pytest.mark.parametrize("w_hat", [W_HAT, (20.0, 10.0)], ids=["positive", "negative"])
+def test_a_torque_beyond_its_joints_limit_is_clipped_and_counted_that_joint_alone(w_hat):
+    asked = _actuator().torque(0.0, Q, QD, w_hat)
+    assert (asked[0] > 0) == (w_hat == W_HAT)      # either side of the limit
     cap = abs(asked[0]) / 2
     a = _actuator(TorqueLimits((cap, INF), (INF, INF)))
-    got = a.torque(0.0, Q, QD, W_HAT)
+    got = a.torque(0.0, Q, QD, w_hat)
     assert got == (math.copysign(cap, asked[0]), asked[1])
     assert a.commanded == asked and a.tau_last == got
     assert a.saturated == [1, 0] and a.commanded_max_abs[0] == abs(asked[0])
 
 
-def test_the_rate_limit_moves_the_torque_at_most_rate_h_per_sample_from_the_last_applied():
+@pytest.mark.parametrize("w_hat", [W_HAT, (20.0, 10.0)], ids=["rising", "falling"])
+def test_the_rate_limit_moves_the_torque_at_most_rate_h_per_sample_from_the_last_applied(w_hat):
     rate = 100.0                                 # N m/s: 0.1 N m per sample
     a = _actuator(TorqueLimits((INF, INF), (rate, rate)))
-    asked = _actuator().torque(0.0, Q, QD, W_HAT)
+    asked = _actuator().torque(0.0, Q, QD, w_hat)
     last = (0.0, 0.0)                            # no torque before t = 0
     for k in range(3):
-        got = a.torque(0.0, Q, QD, W_HAT) if k == 0 else a.torque(k * H, Q, QD, W_HAT)
+        got = a.torque(0.0, Q, QD, w_hat) if k == 0 else a.torque(k * H, Q, QD, w_hat)
         for j in range(2):
             assert abs(got[j] - last[j]) <= rate * H * (1 + 1e-12)
             if abs(a.commanded[j] - last[j]) > rate * H:
