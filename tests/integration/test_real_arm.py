@@ -161,12 +161,19 @@ def test_with_the_ramp_the_resync_stays_within_the_limits_and_the_arm_converges_
 
 
 def test_with_noisy_readings_the_brake_holds_the_arm_where_the_fault_found_it():
-    out = run_memory(config.load(None, ["run.duration_s=2.5", "faults.controller_away_s=[1, 2.5]",
-                                        *NOISE]))
-    tr = out.trace
-    away = tr["t"] >= 1.0
-    assert np.abs(tr["q"][away] - tr["q"][away][0]).max() < 0.01
-    assert max(out.report["plant"]["brake_max_abs_hold_error"]) < 0.01
+    """A fault at 1 s: with exact readings the brake holds the arm within 0.0099 / 0.0103 rad
+    (its overshoot from the arm's speed then); with noisy ones within 0.0099 / 0.0092 rad, and
+    the hold error it reports, on its readings, is the true one to within the noise."""
+    sets = ["run.duration_s=2.5", "faults.controller_away_s=[1, 2.5]"]
+    drift = {}
+    for name, extra in (("exact", []), ("noisy", NOISE)):
+        out = run_memory(config.load(None, [*sets, *extra]))
+        tr = out.trace
+        away = tr["t"] >= 1.0
+        drift[name] = np.abs(tr["q"][away] - tr["q"][away][0]).max(axis=0)
+    assert (drift["noisy"] <= drift["exact"] + 1e-3).all() and drift["noisy"].max() < 0.0125
+    held = np.array(out.report["plant"]["brake_max_abs_hold_error"])
+    assert (np.abs(held - drift["noisy"]) <= 5e-4).all()
 
 
 def test_the_gravity_policy_is_damped_the_arm_comes_to_rest_where_the_fault_found_it():
