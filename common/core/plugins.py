@@ -9,7 +9,8 @@ A plugin is a class with
                                 __post_init__ and raises ValueError naming the field
     build(params, ctx)          a classmethod: the component for one context (below)
 
-and the methods of its kind. The shell builds every component before the run, inside the role
+and the methods of its kind; a trigger may also declare `front`, the axes `etc-cosim front` sweeps
+it over (`FrontAxis`). The shell builds every component before the run, inside the role
 process that runs it, the same on every transport; a component is then called by the nodes only,
 on their own thread, so it must be deterministic: no clock, no global random state, no I/O.
 """
@@ -109,6 +110,26 @@ class ObserverContext:
     model: ArmModel
     period_s: float
     n_joints: int
+
+
+@dataclass(frozen=True)
+class FrontAxis:
+    """One axis of a trigger's front (`etc-cosim front`): the settings it is swept over.
+
+    A trigger class may declare `front: ClassVar[tuple[FrontAxis, ...]]`; the front runs the
+    product of its axes. Each value v of an axis sets every field of `fields` (keys of the
+    trigger's table; by default the field called `name`) to v, or with `scale` to v times that
+    field's value in the scenario (each entry of a per-joint list).
+    """
+
+    name: str                      # the axis's name in tables, figures and --axis
+    values: tuple[float, ...]      # the default settings, at least two
+    fields: tuple[str, ...] = ()   # the fields it sets (default: (name,))
+    scale: bool = False            # v x the scenario's value, not v itself
+
+    @property
+    def sets(self) -> tuple[str, ...]:
+        return self.fields or (self.name,)
 
 
 @dataclass(frozen=True)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -186,4 +187,54 @@ def overlay(series: list[tuple[str, dict[str, np.ndarray]]], column: str, path: 
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+FrontPoint = tuple[float, float, float, float, bool]   # messages, IAE, max |tau|, TV, own
+
+
+def fronts(curves: dict[str, list[FrontPoint]], path: Path, torque_path: Path) -> None:
+    """`etc-cosim front`'s figures: per kind, every setting (open markers) and its Pareto front
+    (a line through filled markers), log-log; a star on each kind's own scenario setting.
+    `path`: messages against IAE; `torque_path`: against max |tau| and the TV of tau."""
+    from etc_cosim.outputs.fronts import front
+
+    plt = _pyplot()
+
+    def draw(ax: Any, cost: int, ylabel: str) -> None:
+        for i, (kind, pts) in enumerate(curves.items()):
+            ok = [p for p in pts if all(math.isfinite(v) and v > 0 for v in (p[0], p[cost]))]
+            colour = f"C{i % 10}"
+            ax.plot([p[0] for p in ok], [p[cost] for p in ok], "o", mfc="none", ms=6,
+                    color=colour, alpha=0.6)
+            line = [ok[j] for j in front([(p[0], p[cost]) for p in ok])]
+            ax.plot([p[0] for p in line], [p[cost] for p in line], "o-", ms=5, lw=1.4,
+                    color=colour, label=f"{kind} ({len(line)} of {len(pts)} on its front)")
+            for p in ok:
+                if p[4]:
+                    ax.plot(p[0], p[cost], "*", ms=14, color=colour, mec="k", mew=0.6)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("gated messages sent (sample + command links)")
+        ax.set_ylabel(ylabel)
+        ax.grid(True, which="both", lw=0.3)
+
+    fig, ax = plt.subplots(figsize=(9, 6))
+    draw(ax, 1, "IAE of e_p, summed over joints [rad s]")
+    ax.set_title("messages against tracking error: each trigger swept over its own parameters\n"
+                 "(open: every setting; line: its Pareto front; star: the scenario's setting)",
+                 fontsize=10)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.5))
+    draw(axes[0], 2, "max |tau|, worst joint [N m]")
+    draw(axes[1], 3, "total variation of tau, summed over joints [N m]")
+    axes[0].set_title("messages against peak torque", fontsize=10)
+    axes[1].set_title("messages against torque chattering", fontsize=10)
+    axes[1].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(torque_path, dpi=110)
     plt.close(fig)

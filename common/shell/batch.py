@@ -40,7 +40,8 @@ def fingerprint(data: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-FIGURE_SETS = ("study", "compare")    # metrics.study (sweep, montecarlo), metrics.compare
+FIGURE_SETS = ("study", "compare", "front")   # metrics.study (sweep, montecarlo),
+                                               # metrics.compare (compare; front: no series)
 
 
 @dataclass(frozen=True)
@@ -49,7 +50,8 @@ class Cell:
 
     `figures` names what its row keeps: "study" (the sweep's and Monte Carlo's figures) or
     "compare" (`metrics.compare` from the scenario's compare.settle_s on, and the trace columns
-    `metrics.SERIES` returned beside the row for the overlays).
+    `metrics.SERIES` returned beside the row for the overlays) or "front" (the same figures
+    without the series).
     """
 
     params: dict[str, Any]                 # what this cell varies, as the table shows it
@@ -102,13 +104,14 @@ def run_cell(cell: Cell) -> dict[str, Any]:
             REGISTRIES[kind].register(name, cls)
     try:
         rep, trace = (_memory if cell.transport == "memory" else _zenoh)(cell)
-        if cell.figures == "compare":
+        if cell.figures in ("compare", "front"):
             figures = metrics.compare(rep, trace, cell.settings["compare"]["settle_s"])
-            series = {k: trace[k] for k in metrics.SERIES}
+            if cell.figures == "compare":
+                series = {k: trace[k] for k in metrics.SERIES}
         else:
             figures = metrics.study(rep, trace)
     except Exception as exc:   # a run that fails is a result of its own, stored like the others
-        keys = metrics.compare_keys() if cell.figures == "compare" else (*metrics.FIGURES,
+        keys = metrics.compare_keys() if cell.figures != "study" else (*metrics.FIGURES,
                                                                          "converged")
         figures = {k: float("nan") for k in keys}
         figures["converged"] = False

@@ -215,6 +215,39 @@ def _parser() -> argparse.ArgumentParser:
                          "the scenario, 10)")
     _batch_args(co, Path("out/compare"))
 
+    fr = sub.add_parser("front", help="every trigger kind swept over its own parameters: "
+                                      "messages against IAE and torque, Pareto fronts, the "
+                                      "fewest messages per IAE level")
+    _scenario_args(fr)
+    fr.add_argument("--kinds", metavar="K1,K2,...",
+                    help="the trigger kinds (default: every kind that declares a front, "
+                         "plugins included, and those an --axis names)")
+    fr.add_argument("--axis", action="append", default=[], metavar="KIND.AXIS=V1,V2,...",
+                    help="a kind's axis with these values (or START:STOP:COUNT): one of its "
+                         "declared axes, e.g. paper.rho_scale=0.5,1,2, or any of its "
+                         "parameters; a kind's --axis options replace its declared axes "
+                         "(repeatable)")
+    fr.add_argument("--levels", type=_floats, metavar="L1,L2,...",
+                    help="IAE levels [rad s] of the fewest-messages table (default: the best "
+                         "IAE measured x 1.02, 1.05, 1.1, 1.25, 1.5, 2)")
+    fr.add_argument("--reference", metavar="KIND",
+                    help="the kind compared with each other at equal messages and at equal "
+                         "IAE (default: paper)")
+    fr.add_argument("--settle-s", type=float, metavar="S",
+                    help="worst |e_p| is taken from this time on (default: compare.settle_s of "
+                         "the scenario, 10)")
+    _batch_args(fr, Path("out/front"))
+
+    ba = sub.add_parser("baselines", help="tuned baselines as scenario files: linear laws "
+                                          "matched to the fixed-time laws' stiffness, periodic "
+                                          "sampling at the scenario's message budget")
+    _scenario_args(ba)
+    ba.add_argument("--range", type=_floats, metavar="LOW,HIGH",
+                    help="the error range the linear gains are matched over (default "
+                         "0.001,0.01: rad for k_p, rad/s for k_nu)")
+    ba.add_argument("--out", type=Path, default=Path("out/baselines"),
+                    help="where the scenario files go (default out/baselines)")
+
     bo = sub.add_parser("bounds", help="the paper's fixed-time settling bounds and inter-event "
                                        "bound, evaluated, next to what a run measures")
     _scenario_args(bo)
@@ -341,6 +374,10 @@ def _dispatch(args: argparse.Namespace) -> int:
         return _montecarlo(args)
     if args.command == "compare":
         return _compare(args)
+    if args.command == "front":
+        return _front(args)
+    if args.command == "baselines":
+        return _baselines(args)
     if args.command == "bounds":
         return _bounds(args)
     if args.command == "plot":
@@ -475,6 +512,47 @@ def _compare(args: argparse.Namespace) -> int:
           f"{args.out / 'runs.csv'}): {args.out / 'compare.csv'}, {args.out / 'compare.json'}, "
           f"{args.out / 'pareto.png'}, {args.out / 'tau.png'}")
     return 1 if any(r["error"] for r in rows) else 0
+
+
+def _front(args: argparse.Namespace) -> int:
+    from etc_cosim.shell import front
+
+    base = _base(args)
+    if args.settle_s is not None:
+        base.append(f"compare.settle_s={args.settle_s!r}")
+    kinds = front.kinds_of(args.kinds.split(",") if args.kinds is not None else None, args.axis)
+    names = [k.name for k in kinds]
+    if args.reference is not None and args.reference not in names:
+        raise ConfigError(f"--reference {args.reference}: not among the kinds of the front "
+                          f"({', '.join(names)})")
+    if args.levels is not None:
+        bad = [v for v in args.levels if not (v > 0 and v != float("inf"))]
+        if bad or not args.levels:
+            raise ConfigError(f"--levels {args.levels!r}: every IAE level must be a finite "
+                              "number > 0")
+    result, computed = _batch(args, lambda scheduler: front.run(
+        _scenario_path(args), base, kinds, args.transport, args.out, _workers(args), scheduler,
+        args.fresh, not args.quiet, args.levels, args.reference))
+    print(front.format_tables(result))
+    points = [p for k in result["kinds"].values() for p in k["points"]]
+    print(f"{len(points)} runs ({computed} computed now, {len(points) - computed} from "
+          f"{args.out / 'runs.csv'}): {args.out / 'front.csv'}, {args.out / 'levels.csv'}, "
+          f"{args.out / 'versus.csv'}, {args.out / 'front.json'}, {args.out / 'front.png'}, "
+          f"{args.out / 'front-torque.png'}")
+    return 1 if any(p["error"] for p in points) else 0
+
+
+def _baselines(args: argparse.Namespace) -> int:
+    from etc_cosim.shell import baselines
+
+    lo, hi = baselines.RANGE
+    if args.range is not None:
+        if len(args.range) != 2:
+            raise ConfigError(f"--range {args.range!r}: expected LOW,HIGH")
+        lo, hi = args.range
+    result = baselines.run(_scenario_path(args), _base(args), args.out, lo, hi)
+    print(baselines.format_table(result, args.out))
+    return 0
 
 
 def _bounds(args: argparse.Namespace) -> int:

@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from etc_cosim.core.params import Gain, check, entries
-from etc_cosim.core.plugins import TriggerContext
+from etc_cosim.core.plugins import FrontAxis, TriggerContext
 
 
 @dataclass(frozen=True)
@@ -28,6 +28,9 @@ class DeadbandParams:
 
 class Deadband:
     Params = DeadbandParams
+    # delta_p and delta_nu together, each x s: their ratio stays the scenario's
+    front = (FrontAxis("delta_scale", (0.1, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0),
+                       ("delta_p", "delta_nu"), scale=True),)
 
     @classmethod
     def build(cls, params: DeadbandParams, ctx: TriggerContext) -> Deadband:

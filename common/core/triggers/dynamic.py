@@ -25,7 +25,7 @@ import math
 from dataclasses import dataclass
 
 from etc_cosim.core.params import Gain, check, entries
-from etc_cosim.core.plugins import TriggerContext
+from etc_cosim.core.plugins import FrontAxis, TriggerContext
 from etc_cosim.core.triggers.paper import excess
 
 
@@ -46,6 +46,7 @@ class DynamicParams:
 
 class Dynamic:
     Params = DynamicParams
+    front = (FrontAxis("lambda", (0.1, 1.0, 10.0)), FrontAxis("theta", (1.0, 10.0, 100.0)))
 
     @classmethod
     def build(cls, params: DynamicParams, ctx: TriggerContext) -> Dynamic:

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from etc_cosim.core.params import Gain, check, entries
-from etc_cosim.core.plugins import TriggerContext
+from etc_cosim.core.plugins import FrontAxis, TriggerContext
 
 
 @dataclass(frozen=True)
@@ -34,6 +34,9 @@ def excess(z: float, part: float, rho: float, k_0: float) -> float:
 
 class Paper:
     Params = PaperParams
+    # rho_p and rho_nu together, each entry x s: s = 1 is the scenario's (the paper's) rho
+    front = (FrontAxis("rho_scale", (0.05, 0.1, 0.25, 0.5, 1.0, 1.5, 2.0, 2.4),
+                       ("rho_p", "rho_nu"), scale=True),)
 
     def __init__(self, rho: float, k_0: float):
         self.rho, self.k_0 = rho, k_0

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from etc_cosim.core.params import check
-from etc_cosim.core.plugins import TriggerContext
+from etc_cosim.core.plugins import FrontAxis, TriggerContext
 
 
 @dataclass(frozen=True)
@@ -22,6 +22,7 @@ class PeriodicParams:
 
 class Periodic:
     Params = PeriodicParams
+    front = (FrontAxis("period_samples", (5, 10, 20, 50, 100, 200, 500)),)
 
     @classmethod
     def build(cls, params: PeriodicParams, ctx: TriggerContext) -> Periodic:

@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from etc_cosim.core.params import Gain, check, entries
-from etc_cosim.core.plugins import TriggerContext
+from etc_cosim.core.plugins import FrontAxis, TriggerContext
 
 
 @dataclass(frozen=True)
@@ -27,6 +27,7 @@ class RelativeParams:
 
 class Relative:
     Params = RelativeParams
+    front = (FrontAxis("sigma", (0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 0.9)),)
 
     @classmethod
     def build(cls, params: RelativeParams, ctx: TriggerContext) -> Relative:

@@ -1,0 +1,220 @@
+"""Fronts and tuned baselines, against values worked by hand: Pareto points with ties and a failed
+run, the fewest messages to reach a level (a kind that never does), fronts read in log space,
+the reference against another kind, the matched linear gain and the periodic budget; the front
+axes of the built-ins, and bad front options refused naming them (exit 2)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from etc_cosim import config
+from etc_cosim.core import tuning
+from etc_cosim.core.laws import LawGains
+from etc_cosim.core.plugins import FrontAxis, LawContext
+from etc_cosim.outputs import fronts
+from etc_cosim.registry import TRIGGERS
+from etc_cosim.shell import front
+from etc_cosim.shell.cli import main
+
+NAN = float("nan")
+# (messages, IAE): index 0 and 5 are equal; 2 ties 1 on x, 3 ties 1 on y; 6 failed
+POINTS = [(10, 5), (20, 3), (20, 4), (30, 3), (5, 9), (10, 5), (NAN, 1), (40, 1)]
+
+
+def test_pareto_keeps_equal_points_drops_one_coordinate_ties_and_failed_runs():
+    assert fronts.pareto(POINTS) == [True, True, False, False, True, True, False, True]
+    assert fronts.front(POINTS) == [4, 0, 5, 1, 7]            # by messages: 5, 10, 10, 20, 40
+
+
+def test_fewest_messages_to_reach_a_level_is_a_measured_point_or_never():
+    assert fronts.fewest_to_reach(POINTS, 3) == 20         # IAE 3 reaches a level of 3
+    assert fronts.fewest_to_reach(POINTS, 2.9) == 40
+    assert fronts.fewest_to_reach(POINTS, 1) == 40         # not the failed run's NaN
+    assert fronts.fewest_to_reach(POINTS, 100) == 5
+    assert fronts.fewest_to_reach(POINTS, 0.5) is None     # never
+    assert fronts.fewest_to_reach([], 1.0) is None
+
+
+def test_a_front_is_read_in_log_space_between_its_bracketing_points_and_not_beyond():
+    # sqrt(200) is halfway between 10 and 20 in log x: y = sqrt(5 x 3)
+    assert fronts.read(POINTS, math.sqrt(200)) == pytest.approx(math.sqrt(15), rel=1e-12)
+    assert fronts.read(POINTS, math.sqrt(800)) == pytest.approx(math.sqrt(3), rel=1e-12)
+    assert fronts.read(POINTS, 10) == 5 and fronts.read(POINTS, 40) == 1
+    assert fronts.read(POINTS, 5) == 9
+    assert fronts.read(POINTS, 30) == pytest.approx(3 ** (1 - math.log(1.5) / math.log(2)))
+    assert fronts.read(POINTS, 4.9) is None and fronts.read(POINTS, 41) is None
+    assert fronts.read_inverse(POINTS, math.sqrt(15)) == pytest.approx(math.sqrt(200))
+    assert fronts.read_inverse(POINTS, 9) == 5 and fronts.read_inverse(POINTS, 0.5) is None
+    assert fronts.read([(3, 2)], 3) == 2 and fronts.read([(3, 2)], 4) is None
+
+
+def _row(kind, setting, messages, iae, tau=(1.0, 2.0), tv=(3.0, 4.0), error=""):
+    if error:   # a failed run's row: NaN everywhere (etc_cosim.shell.batch.run_cell)
+        return {"kind": kind, "setting": setting, "point": {"x": setting},
+                "gated_messages": NAN, "sample_messages": NAN, "iae_e_p_total": NAN,
+                "max_abs_tau": NAN, "tv_tau": NAN, "error": error}
+    return {"kind": kind, "setting": setting, "point": {"x": setting},
+            "gated_messages": messages, "sample_messages": messages // 2,
+            "iae_e_p_total": iae, "max_abs_tau": list(tau), "tv_tau": list(tv), "error": error}
+
+
+KINDS = [front.Kind("paper", (FrontAxis("x", (1, 2)),)),
+         front.Kind("periodic", (FrontAxis("x", (1, 2, 3)),))]
+ROWS = [_row("paper", "a", 100, 0.15), _row("paper", "b", 400, 0.1, tau=(9.0, 1.0)),
+        _row("periodic", "c", 50, 0.4), _row("periodic", "d", 200, 0.1),
+        _row("periodic", "e", 800, 0.05, tv=(10.0, 10.0)),
+        _row("periodic", "f", 0, 0.0, error="boom")]
+
+
+def test_the_reference_against_another_kind_at_equal_messages_and_at_equal_iae():
+    r = front.analyse(ROWS, KINDS, [0.1, 0.05, 0.01])
+    # periodic's front: (50, 0.4), (200, 0.1), (800, 0.05). From 50 to 200 IAE x messages = 20:
+    # at 100 messages IAE 0.2 (ratio 0.2 / 0.15), at IAE 0.15 133.33 messages (ratio 4 / 3).
+    # From 200 to 800 IAE ~ messages^-1/2: at 400, 0.1 / sqrt(2); IAE 0.1 at 200 exactly.
+    a, b = r["versus"]
+    assert (a["setting"], a["kind"], b["setting"]) == ("a", "periodic", "b")
+    assert a["iae_at_equal_messages"] == pytest.approx(0.2, rel=1e-12)
+    assert a["iae_ratio"] == pytest.approx(0.2 / 0.15, rel=1e-12)
+    assert a["messages_at_equal_iae"] == pytest.approx(20 / 0.15, rel=1e-12)
+    assert a["messages_ratio"] == pytest.approx(4 / 3, rel=1e-12)
+    assert b["iae_at_equal_messages"] == pytest.approx(0.1 / math.sqrt(2), rel=1e-12)
+    assert b["messages_at_equal_iae"] == 200 and b["messages_ratio"] == 0.5
+    assert r["fewest_messages"] == {"paper": {0.1: 400, 0.05: None, 0.01: None},
+                                    "periodic": {0.1: 200, 0.05: 800, 0.01: None}}
+    pts = {p["setting"]: p for p in r["kinds"]["periodic"]["points"]}
+    assert pts["e"]["tv_tau"] == 20.0 and pts["e"]["max_tau"] == 2.0
+    assert [pts[s]["pareto_iae"] for s in "cdef"] == [True, True, True, False]
+    # every periodic point has max |tau| 2: only the cheapest is on that front
+    assert [pts[s]["pareto_max_tau"] for s in "cdef"] == [True, False, False, False]
+    paper = {p["setting"]: p for p in r["kinds"]["paper"]["points"]}
+    assert paper["b"]["max_tau"] == 9.0 and paper["b"]["pareto_max_tau"] is False
+    text = front.format_tables(r)
+    assert "    0.05     never       800" in text
+    line = next(x for x in text.splitlines() if x.lstrip().startswith("a ") and "periodic" in x)
+    assert line.split()[-4:] == ["0.20000", "1.333", "133", "1.333"]
+    assert "failed: boom" in text
+
+
+def test_default_levels_are_the_best_iae_times_the_factors_to_three_digits():
+    r = front.analyse(ROWS, KINDS)
+    assert r["levels"] == [0.051, 0.0525, 0.055, 0.0625, 0.075, 0.1]
+    assert r["fewest_messages"]["paper"][0.1] == 400
+    assert r["fewest_messages"]["paper"][0.075] is None
+
+
+def test_matched_gain_of_a_power_law_is_its_secant_at_the_geometric_middle():
+    # part = 2.5 |e|^0.5: log(part / e) is linear in log e, so its mean over [1e-3, 1e-1] is its
+    # value at 1e-2: k = 2.5 / sqrt(1e-2) = 25
+    law = LawGains(0.0, 2.5, 0.0, 7.0, 1.0, 0.5)           # k_0 = 7 is not stiffness
+    assert tuning.matched_gain(law, 1e-3, 1e-1) == pytest.approx(25.0, rel=1e-12)
+    assert tuning.matched_gain(LawGains.linear(3.0), 1e-3, 1e-2) == pytest.approx(3.0)
+    with pytest.raises(ValueError, match="range"):
+        tuning.matched_gain(law, 1e-2, 1e-3)
+
+
+def test_matched_gains_of_the_papers_laws_against_a_quadrature():
+    scipy = pytest.importorskip("scipy.integrate")
+    params = config.load().control.params
+    for loop, (ka, kb, kl) in (("p", (1.0, 2.5, 0.025)), ("nu", (0.0025, 0.025, 0.025))):
+        a, b = 2 - 9 / 13, 9 / 13
+        def log_secant(u, ka=ka, kb=kb, kl=kl, a=a, b=b):
+            e = math.exp(u)
+            return math.log((ka * e ** a + kb * e ** b + kl * e) / e)
+        lo, hi = math.log(1e-3), math.log(1e-2)
+        want = math.exp(scipy.quad(log_secant, lo, hi)[0] / (hi - lo))
+        law = LawGains.build(params, LawContext(0, loop, 2))
+        assert tuning.matched_gain(law, 1e-3, 1e-2) == pytest.approx(want, rel=1e-6), loop
+
+
+def test_periodic_at_budget_is_the_smallest_period_within_the_budget():
+    assert tuning.periodic_at_budget(40000, 2, 852) == 94     # 2 x 426 = 852; N = 93: 862
+    assert tuning.periodic_at_budget(10, 1, 3) == 4           # ceil(10 / 4) = 3; N = 3: 4
+    assert tuning.periodic_at_budget(10, 1, 10) == 1
+    assert tuning.periodic_at_budget(10, 2, 2) == 10
+    with pytest.raises(ValueError, match="budget"):
+        tuning.periodic_at_budget(10, 2, 1)
+
+
+def test_every_builtin_trigger_declares_a_front_of_at_least_six_settings():
+    kinds = {k.name: k for k in front.kinds_of(None, [])}
+    assert list(kinds)[0] == "paper"
+    assert {"paper", "periodic", "relative", "dynamic", "deadband"} <= set(kinds)
+    for name in ("paper", "periodic", "relative", "dynamic", "deadband"):
+        assert kinds[name].settings >= 6, name
+    assert [a.name for a in kinds["dynamic"].axes] == ["lambda", "theta"]
+
+
+def test_a_point_sets_its_fields_scaled_from_the_scenario_or_as_given():
+    sc = config.load(None, ["trigger.deadband.delta_nu=[0.2, 0.3]"])
+    paper, dead = (front.Kind(n, front.declared(n)) for n in ("paper", "deadband"))
+    assert front.overrides(sc, paper, {"rho_scale": 0.5})[3:] == [
+        "trigger.paper.rho_p=[0.05, 0.2]", "trigger.paper.rho_nu=[0.05, 0.2]"]
+    assert front.overrides(sc, dead, {"delta_scale": 0.1})[3:] == [
+        "trigger.deadband.delta_p=0.001", "trigger.deadband.delta_nu=[0.02, 0.03]"]
+    _, a = front.parse_axis("periodic.period_samples=10:30:3")    # floats from a range
+    assert front.overrides(sc, front.Kind("periodic", (a,)), {"period_samples": 20.0})[3:] == [
+        "trigger.periodic.period_samples=20"]
+    _, a = front.parse_axis("dynamic.rho_p=0.1,0.2")               # a parameter, not an axis
+    assert a.sets == ("rho_p",) and not a.scale
+    assert front.at_scenario(config.load(), [paper, dead]) == {"paper": {"rho_scale": 1.0},
+                                                               "deadband": {"delta_scale": 1.0}}
+
+
+@pytest.mark.parametrize(("argv", "named"), [
+    (["--axis", "paper.rho_scale=0.5"], "--axis paper.rho_scale = [0.5]: a front axis needs "
+                                        "at least two values"),
+    (["--axis", "paper.rho_scale=0.5,0.5"], "a value is repeated"),
+    (["--axis", "paper.rho_scale=0.5,x"], "'x' is not a finite number"),
+    (["--axis", "paper.wobble=1,2"], "trigger 'paper' has no front axis or parameter 'wobble'"),
+    (["--kinds", "paper,nosuch"], "--kinds nosuch: unknown trigger kind 'nosuch'"),
+    (["--axis", "nosuch.x=1,2"], "unknown trigger kind 'nosuch'"),
+    (["--kinds", "paper", "--axis", "relative.sigma=0.1,0.2"], "kind 'relative' is not among"),
+    (["--kinds", "paper", "--reference", "relative"], "--reference relative"),
+    (["--levels", "0.1,-1"], "--levels"),
+    (["--kinds", "paper", "--axis", "paper.rho_scale=1,3"],
+     "front of paper, rho_scale=3: trigger.paper.rho_p = (0.3, 1.2): entries must be in (0, 1)"),
+    (["--set", "trigger.etc=false"], "trigger.etc = false"),
+])
+def test_bad_front_options_are_refused_naming_them(capsys, tmp_path, argv, named):
+    assert main(["front", "--out", str(tmp_path), "--quiet", *argv]) == 2
+    err = capsys.readouterr().err
+    assert named in err and "Traceback" not in err
+    assert not (tmp_path / "runs.csv").exists()
+
+
+class OneValued:
+    """A trigger whose declared front has one value: refused when a front uses it."""
+
+    Params = TRIGGERS.load("relative").Params
+    front = (FrontAxis("sigma", (0.5,)),)
+    build = TRIGGERS.load("relative").build
+
+    def fire(self, e, y, z, part, force):
+        return True
+
+
+def test_a_plugins_declared_axis_of_one_value_is_refused_naming_it(capsys, tmp_path):
+    TRIGGERS.register("one_valued", OneValued)
+    try:
+        assert main(["front", "--kinds", "one_valued", "--out", str(tmp_path)]) == 2
+    finally:
+        TRIGGERS.unregister("one_valued")
+    err = capsys.readouterr().err
+    assert "trigger 'one_valued': its front axis 'sigma' = [0.5]: a front axis needs at least " \
+           "two values" in err
+
+
+def test_a_kind_without_a_front_needs_an_axis(capsys, tmp_path):
+    class NoFront(OneValued):
+        front = ()
+
+    TRIGGERS.register("no_front", NoFront)
+    try:
+        assert main(["front", "--kinds", "no_front", "--out", str(tmp_path)]) == 2
+        assert "declares no front axis; give one with --axis no_front." in capsys.readouterr().err
+        kinds = front.kinds_of(["no_front"], ["no_front.sigma=0.1,0.2"])
+        assert kinds[0].axes == (FrontAxis("sigma", (0.1, 0.2)),)
+    finally:
+        TRIGGERS.unregister("no_front")
