@@ -255,8 +255,13 @@ def _costs(r: dict[str, Any]) -> dict[str, float]:
     def num(v: Any) -> float:
         return float("nan") if v is None or r["error"] else float(v)
 
+    def count(v: Any) -> float:
+        x = num(v)
+        return int(x) if math.isfinite(x) else x
+
     tau = r["max_abs_tau"]
-    return {"messages": num(r["gated_messages"]), "iae": num(r["iae_e_p_total"]),
+    return {"messages": count(r["gated_messages"]), "iae": num(r["iae_e_p_total"]),
+            "sample_messages": count(r["sample_messages"]),
             "max_tau": num(max(tau)) if isinstance(tau, list) else float("nan"),
             "tv_tau": num(sum(r["tv_tau"])) if isinstance(r["tv_tau"], list) else float("nan")}
 
@@ -270,7 +275,7 @@ def analyse(rows: list[dict[str, Any]], kinds: list[Kind], levels: list[float] |
     for r in rows:
         c = _costs(r)
         point = {"kind": r["kind"], "setting": r["setting"], "point": r["point"], **c,
-                 "sample_messages": r["sample_messages"], "error": r["error"],
+                 "error": r["error"],
                  "scenario_setting": own.get(r["kind"]) == r["point"]}
         by_kind.setdefault(r["kind"], []).append(point)
     for pts in by_kind.values():
