@@ -84,6 +84,8 @@ nav:
       - sweep: commands/sweep.md
       - montecarlo: commands/montecarlo.md
       - compare: commands/compare.md
+      - front: commands/front.md
+      - baselines: commands/baselines.md
       - bounds: commands/bounds.md
       - plot: commands/plot.md
       - probe: commands/probe.md

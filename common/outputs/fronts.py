@@ -15,6 +15,7 @@ every cost minimised; `etc-cosim front` (`etc_cosim.shell.front`) applies them p
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 
@@ -55,7 +56,7 @@ def read(points: Sequence[Point], x0: float) -> float | None:
     line = [points[i] for i in front(points)]
     if not line or not x0 > 0 or any(x <= 0 or y <= 0 for x, y in line):
         return None
-    for (xa, ya), (xb, yb) in zip(line, line[1:], strict=False):
+    for (xa, ya), (xb, yb) in itertools.pairwise(line):
         if xa <= x0 <= xb:
             if xa == x0:
                 return ya

@@ -299,9 +299,9 @@ def analyse(rows: list[dict[str, Any]], kinds: list[Kind], levels: list[float] |
         for k in names:
             if k == ref:
                 continue
-            pts = [(q["messages"], q["iae"]) for q in by_kind.get(k, [])]
-            iae = fronts.read(pts, p["messages"])
-            msgs = fronts.read_inverse(pts, p["iae"])
+            other = [(q["messages"], q["iae"]) for q in by_kind.get(k, [])]
+            iae = fronts.read(other, p["messages"])
+            msgs = fronts.read_inverse(other, p["iae"])
             versus.append({"reference": ref, "setting": p["setting"],
                            "scenario_setting": p["scenario_setting"],
                            "messages": p["messages"], "iae": p["iae"], "kind": k,

@@ -6,6 +6,7 @@ measured messages and IAE, stored rows reused and only a new setting computed, a
 from __future__ import annotations
 
 import csv
+import itertools
 import json
 import math
 
@@ -28,7 +29,7 @@ def _points(out):
 
 def _log_read(line, x0):
     """y at x0 on a polyline sorted by x, linear in log-log; None outside."""
-    for (xa, ya), (xb, yb) in zip(line, line[1:], strict=False):
+    for (xa, ya), (xb, yb) in itertools.pairwise(line):
         if xa <= x0 <= xb:
             w = math.log(x0 / xa) / math.log(xb / xa)
             return ya * (yb / ya) ** w

@@ -139,7 +139,7 @@ def test_periodic_at_budget_is_the_smallest_period_within_the_budget():
 
 def test_every_builtin_trigger_declares_a_front_of_at_least_six_settings():
     kinds = {k.name: k for k in front.kinds_of(None, [])}
-    assert list(kinds)[0] == "paper"
+    assert next(iter(kinds)) == "paper"
     assert {"paper", "periodic", "relative", "dynamic", "deadband"} <= set(kinds)
     for name in ("paper", "periodic", "relative", "dynamic", "deadband"):
         assert kinds[name].settings >= 6, name

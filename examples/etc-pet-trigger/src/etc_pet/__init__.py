@@ -14,6 +14,8 @@ Parameters, in the scenario's table [trigger.pet]:
 
     check_every   N, the checking period in samples (default 10)
     rho_p, rho_nu the thresholds of ETM-p and ETM-nu, a number or one per joint
+
+Its front (`etc-cosim front`) is swept over N, the thresholds as the scenario sets them.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from etc_cosim.core.params import Gain, check, entries
-from etc_cosim.core.plugins import TriggerContext
+from etc_cosim.core.plugins import FrontAxis, TriggerContext
 
 
 @dataclass(frozen=True)
@@ -39,6 +41,7 @@ class Params:
 
 class PeriodicEventTriggered:
     Params = Params
+    front = (FrontAxis("check_every", (1, 2, 5, 10, 20, 50, 100)),)
 
     @classmethod
     def build(cls, params: Params, ctx: TriggerContext) -> PeriodicEventTriggered:
