@@ -259,11 +259,17 @@ def _costs(r: dict[str, Any]) -> dict[str, float]:
         x = num(v)
         return int(x) if math.isfinite(x) else x
 
-    tau = r["max_abs_tau"]
+    def worst(v: Any) -> float:   # of the joints; NaN if any is (no sample after settling)
+        if not isinstance(v, list) or any(x != x for x in v):
+            return float("nan")
+        return num(max(v))
+
     return {"messages": count(r["gated_messages"]), "iae": num(r["iae_e_p_total"]),
             "sample_messages": count(r["sample_messages"]),
-            "max_tau": num(max(tau)) if isinstance(tau, list) else float("nan"),
-            "tv_tau": num(sum(r["tv_tau"])) if isinstance(r["tv_tau"], list) else float("nan")}
+            "max_tau": worst(r["max_abs_tau"]),
+            "tv_tau": num(sum(r["tv_tau"])) if isinstance(r["tv_tau"], list) else float("nan"),
+            "final_e_p": worst(r["final_abs_e_p"]),
+            "worst_e_p_after_settle": worst(r["worst_abs_e_p_after_settle"])}
 
 
 def analyse(rows: list[dict[str, Any]], kinds: list[Kind], levels: list[float] | None = None,
@@ -330,7 +336,8 @@ def write(result: dict[str, Any], out_dir: Path) -> list[Path]:
                                     for a in k["axes"]))
     points = [p for k in result["kinds"].values() for p in k["points"]]
     cols = ["kind", "setting", *[f"axis.{n}" for n in axis_names], "messages",
-            "sample_messages", "iae", "max_tau", "tv_tau", "pareto_iae", "pareto_max_tau",
+            "sample_messages", "iae", "max_tau", "tv_tau", "final_e_p", "worst_e_p_after_settle",
+            "pareto_iae", "pareto_max_tau",
             "pareto_tv_tau", "scenario_setting", "error"]
     with open(out_dir / "front.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
@@ -402,17 +409,32 @@ def format_tables(result: dict[str, Any]) -> str:
             f"{_reach(result['fewest_messages'][n][lv]):>{width}}" for n in names))
     ref = result["reference"]
     if result["versus"]:
-        lines.append("")
-        lines.append(f"{ref} against each kind, along the other kind's IAE front (interpolated "
-                     "in log-log between its two bracketing points; '-': outside its range):")
-        lines.append(f"  {ref + ' setting':28}{'messages':>9}{'IAE':>10}  {'kind':{width}}"
-                     f"{'IAE at equal msgs':>18}{'ratio':>7}{'msgs at equal IAE':>19}"
-                     f"{'ratio':>7}")
-        for v in result["versus"]:
-            star = " *" if v["scenario_setting"] else ""
-            lines.append(f"  {v['setting'] + star:28}{v['messages']:>9.0f}{v['iae']:>10.5f}  "
-                         f"{v['kind']:{width}}{_g(v['iae_at_equal_messages'], '.5f'):>18}"
-                         f"{_g(v['iae_ratio'], '.3f'):>7}"
-                         f"{_g(v['messages_at_equal_iae'], '.0f'):>19}"
-                         f"{_g(v['messages_ratio'], '.3f'):>7}")
+        others = list(dict.fromkeys(v["kind"] for v in result["versus"]))
+        cells = {(v["setting"], v["kind"]): v for v in result["versus"]}
+        settings = list(dict.fromkeys(v["setting"] for v in result["versus"]))
+        star = {v["setting"]: v["scenario_setting"] for v in result["versus"]}
+        w = max([len(n) for n in others] + [16]) + 2
+        for title, value, fmt in (
+                (f"IAE [rad s] of each kind at {ref}'s messages (x {ref}'s IAE)",
+                 "iae_at_equal_messages", ".4f"),
+                (f"messages each kind needs for {ref}'s IAE (x {ref}'s messages)",
+                 "messages_at_equal_iae", ".0f")):
+            ratio = value.replace("_at_equal_messages", "_ratio").replace(
+                "messages_at_equal_iae", "messages_ratio")
+            lines += ["", title + ":"]
+            lines.append(f"  {ref + ' setting':26}{'messages':>9}{'IAE':>9}"
+                         + "".join(f"{n:>{w}}" for n in others))
+            for st in settings:
+                v0 = cells[st, others[0]]
+                row = f"  {st + (' *' if star[st] else ''):26}{v0['messages']:>9.0f}" \
+                      f"{v0['iae']:>9.4f}"
+                for n in others:
+                    v = cells[st, n]
+                    text = ("-" if v[value] is None
+                            else f"{format(v[value], fmt)} ({v[ratio]:.3g}x)")
+                    row += f"{text:>{w}}"
+                lines.append(row)
+        lines.append(f"(each kind's IAE front read at {ref}'s point, linearly in log messages and "
+                     "log IAE between the two front points around it; '-': outside that front's "
+                     "measured range)")
     return "\n".join(lines)

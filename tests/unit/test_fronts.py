@@ -54,10 +54,13 @@ def _row(kind, setting, messages, iae, tau=(1.0, 2.0), tv=(3.0, 4.0), error=""):
     if error:   # a failed run's row: NaN everywhere (etc_cosim.shell.batch.run_cell)
         return {"kind": kind, "setting": setting, "point": {"x": setting},
                 "gated_messages": NAN, "sample_messages": NAN, "iae_e_p_total": NAN,
-                "max_abs_tau": NAN, "tv_tau": NAN, "error": error}
+                "max_abs_tau": NAN, "tv_tau": NAN, "final_abs_e_p": NAN,
+                "worst_abs_e_p_after_settle": NAN, "error": error}
     return {"kind": kind, "setting": setting, "point": {"x": setting},
             "gated_messages": messages, "sample_messages": messages // 2,
-            "iae_e_p_total": iae, "max_abs_tau": list(tau), "tv_tau": list(tv), "error": error}
+            "iae_e_p_total": iae, "max_abs_tau": list(tau), "tv_tau": list(tv),
+            "final_abs_e_p": [iae / 10, iae / 20], "worst_abs_e_p_after_settle": [NAN, NAN],
+            "error": error}
 
 
 KINDS = [front.Kind("paper", (FrontAxis("x", (1, 2)),)),
@@ -85,6 +88,8 @@ def test_the_reference_against_another_kind_at_equal_messages_and_at_equal_iae()
                                     "periodic": {0.1: 200, 0.05: 800, 0.01: None}}
     pts = {p["setting"]: p for p in r["kinds"]["periodic"]["points"]}
     assert pts["e"]["tv_tau"] == 20.0 and pts["e"]["max_tau"] == 2.0
+    assert pts["e"]["final_e_p"] == 0.05 / 10 and math.isnan(pts["e"]["worst_e_p_after_settle"])
+    assert math.isnan(pts["f"]["max_tau"]) and math.isnan(pts["f"]["messages"])
     assert [pts[s]["pareto_iae"] for s in "cdef"] == [True, True, True, False]
     # every periodic point has max |tau| 2: only the cheapest is on that front
     assert [pts[s]["pareto_max_tau"] for s in "cdef"] == [True, False, False, False]
@@ -92,8 +97,12 @@ def test_the_reference_against_another_kind_at_equal_messages_and_at_equal_iae()
     assert paper["b"]["max_tau"] == 9.0 and paper["b"]["pareto_max_tau"] is False
     text = front.format_tables(r)
     assert "    0.05     never       800" in text
-    line = next(x for x in text.splitlines() if x.lstrip().startswith("a ") and "periodic" in x)
-    assert line.split()[-4:] == ["0.20000", "1.333", "133", "1.333"]
+    rows = [x.split() for x in text.splitlines() if x.lstrip().startswith(("a ", "b "))
+            and x.endswith("x)")]
+    assert rows == [["a", "100", "0.1500", "0.2000", "(1.33x)"],
+                    ["b", "400", "0.1000", "0.0707", "(0.707x)"],
+                    ["a", "100", "0.1500", "133", "(1.33x)"],
+                    ["b", "400", "0.1000", "200", "(0.5x)"]]
     assert "failed: boom" in text
 
 
