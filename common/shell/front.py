@@ -308,13 +308,19 @@ def analyse(rows: list[dict[str, Any]], kinds: list[Kind], levels: list[float] |
             other = [(q["messages"], q["iae"]) for q in by_kind.get(k, [])]
             iae = fronts.read(other, p["messages"])
             msgs = fronts.read_inverse(other, p["iae"])
-            versus.append({"reference": ref, "setting": p["setting"],
-                           "scenario_setting": p["scenario_setting"],
-                           "messages": p["messages"], "iae": p["iae"], "kind": k,
-                           "iae_at_equal_messages": iae,
-                           "iae_ratio": None if iae is None else iae / p["iae"],
-                           "messages_at_equal_iae": msgs,
-                           "messages_ratio": None if msgs is None else msgs / p["messages"]})
+            row = {"reference": ref, "setting": p["setting"],
+                   "scenario_setting": p["scenario_setting"], "messages": p["messages"],
+                   "iae": p["iae"], "max_tau": p["max_tau"], "tv_tau": p["tv_tau"], "kind": k,
+                   "iae_at_equal_messages": iae,
+                   "iae_ratio": None if iae is None else iae / p["iae"],
+                   "messages_at_equal_iae": msgs,
+                   "messages_ratio": None if msgs is None else msgs / p["messages"]}
+            for cost in ("max_tau", "tv_tau"):   # along the other kind's front in that cost
+                c = fronts.read([(q["messages"], q[cost]) for q in by_kind.get(k, [])],
+                                p["messages"])
+                row[f"{cost}_at_equal_messages"] = c
+                row[f"{cost}_ratio"] = None if c is None else c / p[cost]
+            versus.append(row)
     return {"reference": ref, "levels": levels,
             "kinds": {k.name: {"axes": [{"name": a.name, "values": list(a.values),
                                          "fields": list(a.sets), "scale": a.scale}
@@ -350,8 +356,10 @@ def write(result: dict[str, Any], out_dir: Path) -> list[Path]:
         for lv in result["levels"]:
             w2.writerow([lv, *[_reach(result["fewest_messages"][k][lv])
                                for k in result["kinds"]]])
-    vcols = ["reference", "setting", "messages", "iae", "kind", "iae_at_equal_messages",
-             "iae_ratio", "messages_at_equal_iae", "messages_ratio", "scenario_setting"]
+    vcols = ["reference", "setting", "messages", "iae", "max_tau", "tv_tau", "kind",
+             "iae_at_equal_messages", "iae_ratio", "messages_at_equal_iae", "messages_ratio",
+             "max_tau_at_equal_messages", "max_tau_ratio", "tv_tau_at_equal_messages",
+             "tv_tau_ratio", "scenario_setting"]
     with open(out_dir / "versus.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=vcols, extrasaction="ignore")
         w.writeheader()
@@ -414,27 +422,31 @@ def format_tables(result: dict[str, Any]) -> str:
         settings = list(dict.fromkeys(v["setting"] for v in result["versus"]))
         star = {v["setting"]: v["scenario_setting"] for v in result["versus"]}
         w = max([len(n) for n in others] + [16]) + 2
-        for title, value, fmt in (
+        for title, value, ratio, own, fmt in (
                 (f"IAE [rad s] of each kind at {ref}'s messages (x {ref}'s IAE)",
-                 "iae_at_equal_messages", ".4f"),
+                 "iae_at_equal_messages", "iae_ratio", ("iae", "IAE", ".4f"), ".4f"),
                 (f"messages each kind needs for {ref}'s IAE (x {ref}'s messages)",
-                 "messages_at_equal_iae", ".0f")):
-            ratio = value.replace("_at_equal_messages", "_ratio").replace(
-                "messages_at_equal_iae", "messages_ratio")
+                 "messages_at_equal_iae", "messages_ratio", ("iae", "IAE", ".4f"), ".0f"),
+                (f"max |tau| [N m] of each kind at {ref}'s messages (x {ref}'s)",
+                 "max_tau_at_equal_messages", "max_tau_ratio", ("max_tau", "max|tau|", ".1f"),
+                 ".1f"),
+                (f"TV of tau [N m] of each kind at {ref}'s messages (x {ref}'s)",
+                 "tv_tau_at_equal_messages", "tv_tau_ratio", ("tv_tau", "TV tau", ".0f"),
+                 ".0f")):
             lines += ["", title + ":"]
-            lines.append(f"  {ref + ' setting':26}{'messages':>9}{'IAE':>9}"
+            lines.append(f"  {ref + ' setting':26}{'messages':>9}{own[1]:>9}"
                          + "".join(f"{n:>{w}}" for n in others))
             for st in settings:
                 v0 = cells[st, others[0]]
                 row = f"  {st + (' *' if star[st] else ''):26}{v0['messages']:>9.0f}" \
-                      f"{v0['iae']:>9.4f}"
+                      f"{format(v0[own[0]], own[2]):>9}"
                 for n in others:
                     v = cells[st, n]
                     text = ("-" if v[value] is None
                             else f"{format(v[value], fmt)} ({v[ratio]:.3g}x)")
                     row += f"{text:>{w}}"
                 lines.append(row)
-        lines.append(f"(each kind's IAE front read at {ref}'s point, linearly in log messages and "
-                     "log IAE between the two front points around it; '-': outside that front's "
-                     "measured range)")
+        lines.append(f"(each kind's front in that figure read at {ref}'s point, linearly in log "
+                     "messages and log figure between the two front points around it; '-': "
+                     "outside that front's measured range)")
     return "\n".join(lines)

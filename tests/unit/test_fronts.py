@@ -66,8 +66,9 @@ def _row(kind, setting, messages, iae, tau=(1.0, 2.0), tv=(3.0, 4.0), error=""):
 KINDS = [front.Kind("paper", (FrontAxis("x", (1, 2)),)),
          front.Kind("periodic", (FrontAxis("x", (1, 2, 3)),))]
 ROWS = [_row("paper", "a", 100, 0.15), _row("paper", "b", 400, 0.1, tau=(9.0, 1.0)),
-        _row("periodic", "c", 50, 0.4), _row("periodic", "d", 200, 0.1),
-        _row("periodic", "e", 800, 0.05, tv=(10.0, 10.0)),
+        _row("periodic", "c", 50, 0.4, tau=(5.0, 1.0)),
+        _row("periodic", "d", 200, 0.1, tau=(2.0, 1.0)),
+        _row("periodic", "e", 800, 0.05, tau=(1.0, 1.0), tv=(10.0, 10.0)),
         _row("periodic", "f", 0, 0.0, error="boom")]
 
 
@@ -84,25 +85,35 @@ def test_the_reference_against_another_kind_at_equal_messages_and_at_equal_iae()
     assert a["messages_ratio"] == pytest.approx(4 / 3, rel=1e-12)
     assert b["iae_at_equal_messages"] == pytest.approx(0.1 / math.sqrt(2), rel=1e-12)
     assert b["messages_at_equal_iae"] == 200 and b["messages_ratio"] == 0.5
+    # periodic's max |tau| front: (50, 5), (200, 2), (800, 1): at 100 messages sqrt(5 x 2), at
+    # 400 sqrt(2 x 1), against the paper's own 2 and 9. Its TV front is (50, 7) alone ((200, 7)
+    # ties it and costs more): nothing at 100 or 400.
+    assert a["max_tau_at_equal_messages"] == pytest.approx(math.sqrt(10), rel=1e-12)
+    assert a["max_tau_ratio"] == pytest.approx(math.sqrt(10) / 2, rel=1e-12)
+    assert b["max_tau_ratio"] == pytest.approx(math.sqrt(2) / 9, rel=1e-12)
+    assert a["tv_tau_at_equal_messages"] is None and b["tv_tau_ratio"] is None
     assert r["fewest_messages"] == {"paper": {0.1: 400, 0.05: None, 0.01: None},
                                     "periodic": {0.1: 200, 0.05: 800, 0.01: None}}
     pts = {p["setting"]: p for p in r["kinds"]["periodic"]["points"]}
-    assert pts["e"]["tv_tau"] == 20.0 and pts["e"]["max_tau"] == 2.0
+    assert pts["e"]["tv_tau"] == 20.0 and pts["e"]["max_tau"] == 1.0
     assert pts["e"]["final_e_p"] == 0.05 / 10 and math.isnan(pts["e"]["worst_e_p_after_settle"])
     assert math.isnan(pts["f"]["max_tau"]) and math.isnan(pts["f"]["messages"])
     assert [pts[s]["pareto_iae"] for s in "cdef"] == [True, True, True, False]
-    # every periodic point has max |tau| 2: only the cheapest is on that front
-    assert [pts[s]["pareto_max_tau"] for s in "cdef"] == [True, False, False, False]
+    assert [pts[s]["pareto_max_tau"] for s in "cdef"] == [True, True, True, False]
+    assert [pts[s]["pareto_tv_tau"] for s in "cdef"] == [True, False, False, False]
     paper = {p["setting"]: p for p in r["kinds"]["paper"]["points"]}
     assert paper["b"]["max_tau"] == 9.0 and paper["b"]["pareto_max_tau"] is False
     text = front.format_tables(r)
     assert "    0.05     never       800" in text
     rows = [x.split() for x in text.splitlines() if x.lstrip().startswith(("a ", "b "))
-            and x.endswith("x)")]
-    assert rows == [["a", "100", "0.1500", "0.2000", "(1.33x)"],
-                    ["b", "400", "0.1000", "0.0707", "(0.707x)"],
-                    ["a", "100", "0.1500", "133", "(1.33x)"],
-                    ["b", "400", "0.1000", "200", "(0.5x)"]]
+            and x.endswith(("x)", "-"))]
+    assert rows[4:] == [["a", "100", "2.0", "3.2", "(1.58x)"],
+                        ["b", "400", "9.0", "1.4", "(0.157x)"],
+                        ["a", "100", "7", "-"], ["b", "400", "7", "-"]]
+    assert rows[:4] == [["a", "100", "0.1500", "0.2000", "(1.33x)"],
+                        ["b", "400", "0.1000", "0.0707", "(0.707x)"],
+                        ["a", "100", "0.1500", "133", "(1.33x)"],
+                        ["b", "400", "0.1000", "200", "(0.5x)"]]
     assert "failed: boom" in text
 
 
@@ -187,7 +198,8 @@ def test_a_point_sets_its_fields_scaled_from_the_scenario_or_as_given():
     (["--set", "trigger.etc=false"], "trigger.etc = false"),
 ])
 def test_bad_front_options_are_refused_naming_them(capsys, tmp_path, argv, named):
-    assert main(["front", "--out", str(tmp_path), "--quiet", *argv]) == 2
+    assert main(["front", "--out", str(tmp_path), "--quiet", "--set", "run.duration_s=0.002",
+                 "--jobs", "1", *argv]) == 2
     err = capsys.readouterr().err
     assert named in err and "Traceback" not in err
     assert not (tmp_path / "runs.csv").exists()
@@ -207,7 +219,8 @@ class OneValued:
 def test_a_plugins_declared_axis_of_one_value_is_refused_naming_it(capsys, tmp_path):
     TRIGGERS.register("one_valued", OneValued)
     try:
-        assert main(["front", "--kinds", "one_valued", "--out", str(tmp_path)]) == 2
+        assert main(["front", "--kinds", "one_valued", "--out", str(tmp_path), "--quiet",
+                     "--set", "run.duration_s=0.002", "--jobs", "1"]) == 2
     finally:
         TRIGGERS.unregister("one_valued")
     err = capsys.readouterr().err
