@@ -219,12 +219,22 @@ def fronts(curves: dict[str, list[FrontPoint]], path: Path, torque_path: Path) -
         ax.set_ylabel(ylabel)
         ax.grid(True, which="both", lw=0.3)
 
-    fig, ax = plt.subplots(figsize=(9, 6))
+    fig, (ax, zoom) = plt.subplots(1, 2, figsize=(14, 6))
     draw(ax, 1, "IAE of e_p, summed over joints [rad s]")
-    ax.set_title("messages against tracking error: each trigger swept over its own parameters\n"
+    ax.set_title("messages against tracking error: each trigger over its own parameters\n"
                  "(open: every setting; line: its Pareto front; star: the scenario's setting)",
                  fontsize=10)
     ax.legend(fontsize=8)
+    draw(zoom, 1, "IAE of e_p, summed over joints [rad s]")
+    iae = [p[1] for pts in curves.values() for p in pts if math.isfinite(p[1]) and p[1] > 0]
+    if iae:
+        lo, hi = min(iae) * 0.97, min(iae) * 2.0
+        near = [p[0] for pts in curves.values() for p in pts
+                if math.isfinite(p[1]) and lo <= p[1] <= hi and p[0] > 0]
+        zoom.set_ylim(lo, hi)
+        if near:
+            zoom.set_xlim(min(near) / 1.3, max(near) * 1.3)
+        zoom.set_title("the same, IAE within 2x of the best measured", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
