@@ -22,6 +22,8 @@ from etc_cosim.shell.launch import free_port
 from etc_cosim.shell.reference import run_memory
 from tests.helpers import CLI, assert_bitwise_equal, counters, wait_for_samples
 
+pytestmark = pytest.mark.xdist_group("failover")   # its module fixtures: once, on one worker
+
 DURATION = "6"
 
 
@@ -97,15 +99,7 @@ def test_a_secure_run_survives_the_kill_of_a_router_bit_for_bit(tmp_path, pki, r
     print(f"router {killed} killed: re-sent {resent}")
     if killed == 0:   # every sample crosses the plant's router: something is always in flight
         assert sum(resent.values()) > 0, "what died with the router was published again"
-    mine = counters(rep)
-    for link in mine["links"].values():          # the re-sends are counted apart
-        for k in ("resent_messages", "deduplicated_messages"):
-            link.pop(k)
-    ref = counters(memory.report)
-    for link in ref["links"].values():
-        for k in ("resent_messages", "deduplicated_messages"):
-            link.pop(k)
-    assert mine == ref
+    assert counters(rep) == counters(memory.report)   # the re-sends are counted apart
 
 
 class _Endpoint:

@@ -13,6 +13,7 @@ import yaml
 
 from etc_cosim.protocol import ROLES as ROLE_NAMES
 from etc_cosim.shell.cli import _options, _parser
+from tests.container import compose as dc
 
 ROOT = Path(__file__).parents[2]
 COMPOSE = yaml.safe_load((ROOT / "docker" / "compose.yaml").read_text())
@@ -158,5 +159,54 @@ def test_the_local_router_override_runs_our_router_as_router_config_describes_it
         assert router["image"] == SERVICES["plant"]["image"]
         a = _parser().parse_args(router["command"])
         assert a.command == "router" and a.secure == "/certs"
-        assert a.listen == ["tls/0.0.0.0:7447"]   # the endpoint of the README's router-config
+        assert a.listen == ["tls/0.0.0.0:7447"]   # docs/containers.md's router-config
         assert a.connect == ([] if name == "router" else ["tls/router:7447"])
+
+
+def test_the_local_routers_are_built_like_the_roles_so_compose_never_pulls_our_image():
+    # compose 1.29 pulls a service's image when it has no build section, before building any
+    for name, router in LOCAL_ROUTER["services"].items():
+        assert router["build"] == SERVICES["plant"]["build"], name
+    assert SERVICES["plant"]["image"] == "${ETC_COSIM_IMAGE:-etc-cosim:latest}"
+
+
+def test_every_role_runs_the_length_of_the_environment_and_its_default_is_the_papers():
+    import tomllib
+
+    paper = tomllib.loads((ROOT / "scenarios" / "paper.toml").read_text())["run"]["duration_s"]
+    for role in (*ROLE_NAMES, "monitor"):
+        cmd = SERVICES[role]["command"]
+        assert cmd[cmd.index("--set") + 1] == "run.duration_s=${ETC_COSIM_DURATION_S:-40.0}", role
+    assert float("40.0") == paper
+
+
+def test_the_build_context_holds_what_the_dockerfile_copies_and_no_certificates():
+    ignore = [line for line in (ROOT / ".dockerignore").read_text().splitlines()
+              if line and not line.startswith("#")]
+    assert ignore[0] == "*"        # an allowlist: docker/certs and docker/out stay out
+    copied = re.findall(r"^COPY (.+) \S+$", DOCKERFILE, re.M)
+    sources = {s.rstrip("/") for line in copied for s in line.split()}
+    assert sources == {line[1:] for line in ignore if line.startswith("!")}
+    assert "**/__pycache__" in ignore
+
+
+@pytest.mark.parametrize("heading", [dc.DOC_SET_UP, *dc.DOC_BLOCKS.values()])
+def test_the_documented_container_commands_are_real(heading):
+    """Without an engine: every `etc-cosim` line of docs/containers.md parses with the real
+    CLI, every compose line names the project and files that exist (tests/container runs
+    them for real)."""
+    import shlex
+
+    commands = dc.doc_commands(heading)
+    assert commands
+    for command in commands:
+        words = shlex.split(command, comments=True)
+        words = [w for w in words if not re.fullmatch(r"[A-Z_]+=.*", w)]   # VAR=... prefixes
+        if words[0] == "etc-cosim":
+            _parser().parse_args(words[1:])           # argparse exits on a bad flag
+        elif words[:2] == ["docker", "compose"]:
+            assert words[2:4] == ["-p", "etc-cosim"], command
+            files = [words[i + 1] for i, w in enumerate(words) if w == "-f"]
+            assert files[0] == "docker/compose.yaml" and all((ROOT / f).exists() for f in files)
+        elif words[0].startswith("docker/"):
+            assert (ROOT / words[0]).exists(), command
