@@ -160,10 +160,17 @@ def test_periodic_at_budget_is_the_smallest_period_within_the_budget():
 def test_every_builtin_trigger_declares_a_front_of_at_least_six_settings():
     kinds = {k.name: k for k in front.kinds_of(None, [])}
     assert next(iter(kinds)) == "paper"
-    assert {"paper", "periodic", "relative", "dynamic", "deadband"} <= set(kinds)
-    for name in ("paper", "periodic", "relative", "dynamic", "deadband"):
+    names = ("paper", "periodic", "relative", "dynamic", "slack_budget", "deadband")
+    assert set(names) <= set(kinds)
+    for name in names:
         assert kinds[name].settings >= 6, name
-    assert [a.name for a in kinds["dynamic"].axes] == ["lambda", "theta"]
+    for name in ("dynamic", "slack_budget"):
+        assert [a.name for a in kinds[name].axes] == ["lambda", "theta"], name
+    # each its own: theta multiplies |e| (Theta - |z|) in dynamic, about 1e3 times smaller than
+    # slack_budget's Theta - |z|, so dynamic's theta reaches 1e5 (the static trigger, nearly)
+    theta = {n: kinds[n].axes[1].values for n in ("dynamic", "slack_budget")}
+    assert theta["slack_budget"] == (1.0, 10.0, 100.0)
+    assert min(theta["dynamic"]) <= 1.0 and max(theta["dynamic"]) >= 1e5
 
 
 def test_a_point_sets_its_fields_scaled_from_the_scenario_or_as_given():

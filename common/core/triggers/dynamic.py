@@ -58,7 +58,10 @@ class DynamicParams:
 
 class Dynamic:
     Params = DynamicParams
-    front = (FrontAxis("lambda", (0.1, 1.0, 10.0)), FrontAxis("theta", (1.0, 10.0, 100.0)))
+    # theta multiplies |e| (Theta - |z|), small where the loop has converged: from 0.1 s (events
+    # delayed far) to 1e5 s (the static trigger, nearly); lambda over two decades around 1 /s
+    front = (FrontAxis("lambda", (0.1, 1.0, 10.0)),
+             FrontAxis("theta", (0.1, 1.0, 10.0, 100.0, 1e3, 1e4, 1e5)))
 
     @classmethod
     def build(cls, params: DynamicParams, ctx: TriggerContext) -> Dynamic:
@@ -91,6 +94,9 @@ class Dynamic:
 class SlackBudget(Dynamic):
     """`slack_budget`: eta driven by the threshold's slack Theta - |z| (= -Y), not the Lyapunov
     slack; the rule that was called `dynamic` before Girard's was."""
+
+    # its own, not Dynamic's: theta multiplies Theta - |z| here, without the factor |e|
+    front = (FrontAxis("lambda", (0.1, 1.0, 10.0)), FrontAxis("theta", (1.0, 10.0, 100.0)))
 
     def slack(self, e: float, z: float, part: float) -> float:
         return -excess(z, part, self.rho, self.k_0)
