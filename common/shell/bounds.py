@@ -62,7 +62,7 @@ def evaluate(sc: Scenario, k_nu: float | None = None, run: bool = True) -> dict[
                   # (48) without its factor 2n/(n-m), and the k_nu that then gives the printed T_es
                   "T_s_without_factor": t_s / factor,
                   "k_nu_for_printed": (c_e / (PRINTED_T_ES_S - t_s / factor)
-                                       if PRINTED_T_ES_S > t_s / factor else None),
+                                       if t_s / factor < PRINTED_T_ES_S else None),
                   "T_es": None if t_e is None else t_e + t_s,
                   "printed_T_es_s": PRINTED_T_ES_S},
         "period_s": sc.run.period_s,

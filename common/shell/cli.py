@@ -303,7 +303,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def _batch_args(p: argparse.ArgumentParser, out: Path) -> None:
     p.add_argument("--transport", choices=("memory", "zenoh"), default="memory")
-    p.add_argument("--jobs", type=int, metavar="N",
+    p.add_argument("--jobs", type=_positive_int, metavar="N",
                    help="workers of the embedded Dask cluster (default: one per CPU for memory, "
                         "1 for zenoh)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
@@ -469,6 +469,16 @@ def _plot(args: argparse.Namespace) -> int:
     for path in plots.paper_figures(trace, args.out):
         print(path)
     return 0
+
+
+def _positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return n
 
 
 def _floats(text: str) -> list[float]:

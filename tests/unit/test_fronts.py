@@ -192,21 +192,42 @@ def test_a_point_sets_its_fields_scaled_from_the_scenario_or_as_given():
 @pytest.mark.parametrize(("argv", "named"), [
     (["--axis", "paper.rho_scale=0.5"], "--axis paper.rho_scale = [0.5]: a front axis needs "
                                         "at least two values"),
+    (["--axis", "paper.rho_scale=1:2:1"], "--axis paper.rho_scale = [1.0]: a front axis needs "
+                                          "at least two values"),
     (["--axis", "paper.rho_scale=0.5,0.5"], "a value is repeated"),
     (["--axis", "paper.rho_scale=0.5,x"], "'x' is not a finite number"),
+    (["--axis", "paper.rho_scale=1,inf"], "--axis paper.rho_scale = [1, inf]: inf is not a "
+                                          "finite number"),
+    (["--axis", "paper.rho_scale"], "--axis 'paper.rho_scale': expected KIND.AXIS=V1,V2,..."),
+    (["--axis", "rho_scale=1,2"], "--axis 'rho_scale=1,2': expected KIND.AXIS"),
+    (["--axis", "paper.rho_scale=1,2", "--axis", "paper.rho_scale=2,3"],
+     "--axis paper.rho_scale: given twice"),
+    (["--kinds", "paper,,relative"], "--kinds 'paper,,relative': an empty kind"),
+    (["--axis", "periodic.period_samples=10,20.5"],
+     "front of periodic, period_samples=20.5: trigger.periodic.period_samples = 20.5: expected "
+     "an integer"),
+    (["--axis", "dynamic.theta=0,1"], "front of dynamic, theta=0: trigger.dynamic.theta = 0.0: "
+                                      "entries must be > 0"),
+    (["--jobs", "0"], "argument --jobs: expected a whole number >= 1, got '0'"),
     (["--axis", "paper.wobble=1,2"], "trigger 'paper' has no front axis or parameter 'wobble'"),
     (["--kinds", "paper,nosuch"], "--kinds nosuch: unknown trigger kind 'nosuch'"),
     (["--axis", "nosuch.x=1,2"], "unknown trigger kind 'nosuch'"),
     (["--kinds", "paper", "--axis", "relative.sigma=0.1,0.2"], "kind 'relative' is not among"),
     (["--kinds", "paper", "--reference", "relative"], "--reference relative"),
-    (["--levels", "0.1,-1"], "--levels"),
+    (["--levels", "0.1,-1"], "--levels [0.1, -1.0]: every IAE level must be a finite number > 0"),
+    (["--levels", "inf"], "--levels [inf]: every IAE level must be a finite number > 0"),
+    (["--settle-s", "-1"], "compare.settle_s = -1.0: must be >= 0"),
     (["--kinds", "paper", "--axis", "paper.rho_scale=1,3"],
      "front of paper, rho_scale=3: trigger.paper.rho_p = (0.3, 1.2): entries must be in (0, 1)"),
     (["--set", "trigger.etc=false"], "trigger.etc = false"),
 ])
 def test_bad_front_options_are_refused_naming_them(capsys, tmp_path, argv, named):
-    assert main(["front", "--out", str(tmp_path), "--quiet", "--set", "run.duration_s=0.002",
-                 "--jobs", "1", *argv]) == 2
+    try:
+        code = main(["front", "--out", str(tmp_path), "--quiet", "--set",
+                     "run.duration_s=0.002", "--jobs", "1", *argv])
+    except SystemExit as exc:   # argparse's own refusal (a flag's type)
+        code = exc.code
+    assert code == 2
     err = capsys.readouterr().err
     assert named in err and "Traceback" not in err
     assert not (tmp_path / "runs.csv").exists()
@@ -247,3 +268,18 @@ def test_a_kind_without_a_front_needs_an_axis(capsys, tmp_path):
         assert kinds[0].axes == (FrontAxis("sigma", (0.1, 0.2)),)
     finally:
         TRIGGERS.unregister("no_front")
+
+
+@pytest.mark.parametrize(("argv", "named"), [
+    (["--range", "1"], "--range [1.0]: expected LOW,HIGH"),
+    (["--range", "0.01,0.001"], "--range 0.01,0.001: needs 0 < LOW < HIGH, both finite"),
+    (["--range", "1,inf"], "--range 1.0,inf: needs 0 < LOW < HIGH, both finite"),
+    (["--set", "control.law=linear"], "control.law = 'linear': the linear baseline is matched "
+                                      "to the fixed-time laws"),
+])
+def test_bad_baselines_options_are_refused_naming_them(capsys, tmp_path, argv, named):
+    assert main(["baselines", "--out", str(tmp_path), "--set", "run.duration_s=0.002",
+                 *argv]) == 2
+    err = capsys.readouterr().err
+    assert named in err and "Traceback" not in err
+    assert not (tmp_path / "baselines.json").exists()
