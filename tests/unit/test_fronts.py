@@ -117,6 +117,67 @@ def test_the_reference_against_another_kind_at_equal_messages_and_at_equal_iae()
     assert "failed: boom" in text
 
 
+def _measured(kind, setting, messages, iae, tau, tv, final=(1e-4, 2e-4), worst=(NAN, NAN)):
+    return {"kind": kind, "setting": setting, "point": {"x": setting},
+            "gated_messages": messages, "sample_messages": messages // 2 - 1,
+            "iae_e_p_total": iae, "max_abs_tau": list(tau), "tv_tau": list(tv),
+            "final_abs_e_p": list(final), "worst_abs_e_p_after_settle": list(worst), "error": ""}
+
+
+# The paper's "c" is dominated by "b" (more messages, more IAE). The relative rule's three points
+# lie on IAE = 20 / m, max |tau| = 40 sqrt(2) / sqrt(m) and TV = 400 sqrt(2) / sqrt(m), straight
+# lines in log-log, so reading them at the paper's 100 and 400 messages is worked by hand.
+KINDS2 = [front.Kind("paper", (FrontAxis("x", (1, 2)),)),
+          front.Kind("relative", (FrontAxis("x", (1, 2)),))]
+ROWS2 = [_measured("paper", "a", 100, 0.25, (3.0, 1.0), (10.0, 20.0), worst=(0.002, NAN)),
+         _measured("paper", "b", 400, 0.04, (1.0, 2.0), (5.0, 5.0), worst=(0.002, 0.003)),
+         _measured("paper", "c", 500, 0.3, (1.0, 1.0), (50.0, 50.0)),
+         _measured("relative", "r1", 50, 0.4, (8.0, 1.0), (40.0, 40.0)),
+         _measured("relative", "r2", 200, 0.1, (4.0, 1.0), (20.0, 20.0)),
+         _measured("relative", "r3", 800, 0.025, (2.0, 1.0), (10.0, 10.0))]
+
+
+def test_each_figure_of_a_front_by_hand_a_dominated_reference_point_and_the_levels():
+    r = front.analyse(ROWS2, KINDS2, [0.3, 0.1, 0.04, 0.03, 0.01], own={"paper": {"x": "b"}})
+    paper = {p["setting"]: p for p in r["kinds"]["paper"]["points"]}
+    # a row's costs: IAE as measured, max |tau| of the worst joint, TV summed over the joints,
+    # worst |e_p| after settling NaN when a joint has none, else of the worst joint
+    assert [paper[s]["max_tau"] for s in "abc"] == [3.0, 2.0, 1.0]
+    assert [paper[s]["tv_tau"] for s in "abc"] == [30.0, 10.0, 100.0]
+    assert [paper[s]["sample_messages"] for s in "abc"] == [49, 199, 249]
+    assert paper["b"]["worst_e_p_after_settle"] == 0.003 and paper["c"]["final_e_p"] == 2e-4
+    assert math.isnan(paper["a"]["worst_e_p_after_settle"])
+    assert [paper[s]["scenario_setting"] for s in "abc"] == [False, True, False]
+    # Pareto: c is dominated in IAE (by b) and in TV (by b), not in max |tau| (the smallest)
+    assert [paper[s]["pareto_iae"] for s in "abc"] == [True, True, False]
+    assert [paper[s]["pareto_max_tau"] for s in "abc"] == [True, True, True]
+    assert [paper[s]["pareto_tv_tau"] for s in "abc"] == [True, True, False]
+    # the fewest messages to reach each level: the cheapest measured point at or below it
+    assert r["fewest_messages"] == {
+        "paper": {0.3: 100, 0.1: 400, 0.04: 400, 0.03: None, 0.01: None},
+        "relative": {0.3: 200, 0.1: 200, 0.04: 800, 0.03: 800, 0.01: None}}
+    # the reference against relative at the points of its own front only: a and b, not c
+    a, b = r["versus"]
+    assert (a["setting"], b["setting"]) == ("a", "b") and a["kind"] == b["kind"] == "relative"
+    want = {"a": (0.2, 0.8, 80.0, 0.8, 4 * math.sqrt(2), 4 * math.sqrt(2) / 3,
+                  40 * math.sqrt(2), 40 * math.sqrt(2) / 30),
+            "b": (0.05, 1.25, 500.0, 1.25, 2 * math.sqrt(2), math.sqrt(2),
+                  20 * math.sqrt(2), 2 * math.sqrt(2))}
+    keys = ("iae_at_equal_messages", "iae_ratio", "messages_at_equal_iae", "messages_ratio",
+            "max_tau_at_equal_messages", "max_tau_ratio", "tv_tau_at_equal_messages",
+            "tv_tau_ratio")
+    for row in (a, b):
+        got = tuple(row[k] for k in keys)
+        assert got == pytest.approx(want[row["setting"]], rel=1e-12), row["setting"]
+    assert (a["scenario_setting"], b["scenario_setting"]) == (False, True)
+    text = front.format_tables(r)
+    levels = {x.split()[0]: x.split()[1:] for x in text.splitlines()
+              if x.startswith("  ") and x.split()[0] in {"0.3", "0.1", "0.04", "0.03", "0.01"}}
+    assert levels == {"0.3": ["100", "200"], "0.1": ["400", "200"], "0.04": ["400", "800"],
+                      "0.03": ["never", "800"], "0.01": ["never", "never"]}
+    assert any(x.split()[:4] == ["b", "*", "400", "0.0400"] for x in text.splitlines())
+
+
 def test_default_levels_are_the_best_iae_times_the_factors_to_three_digits():
     r = front.analyse(ROWS, KINDS)
     assert r["levels"] == [0.051, 0.0525, 0.055, 0.0625, 0.075, 0.1]
