@@ -85,6 +85,27 @@ def test_labels_name_the_setting_or_the_scenario_file():
         "paper-rho-0.01"
 
 
+def test_the_overview_line_of_compare_by_hand():
+    row = {"variant": "v", "error": "", **metrics.compare(_report(), _trace(), settle_s=1.0)}
+    over = next(x for x in compare.format_tables([row]).splitlines()
+                if x.startswith("v ") and len(x.split()) == 8)
+    # 5 + 5 gated messages of 8 + 8 periodic: 37.5 % saved; IAE 0.35 + 0.175; final, worst
+    # after 1 s and max |tau| of the worst joint (0.05, 0.1, 3); TV 3 + 3
+    assert over.split()[1:] == ["10", "37.50", "5.2500e-01", "5.000e-02", "1.000e-01", "3.00",
+                                "6.0"]
+    row.update(max_abs_tau=[1.0, 4.0], worst_abs_e_p_after_settle=[0.1, float("nan")])
+    over = next(x for x in compare.format_tables([row]).splitlines()
+                if x.startswith("v ") and len(x.split()) == 8)
+    assert over.split()[5:7] == ["-", "4.00"]   # a joint without a worst error; joint 2's tau
+    row["sample_messages"] = row["command_messages"] = 9   # more than periodic: nothing saved
+    row["gated_messages"] = 18
+    assert compare._saved(row) == 0.0
+    late = {"variant": "w", "error": "", **metrics.compare(_report(), _trace(), settle_s=5.0)}
+    over = next(x for x in compare.format_tables([late]).splitlines()
+                if x.startswith("w ") and len(x.split()) == 8)
+    assert over.split()[5] == "-"            # no sample after settling: no worst error
+
+
 # --- the paper's bounds ------------------------------------------------------------------------
 
 def test_lemma2_and_the_loop_time_agree_with_the_closed_form():
