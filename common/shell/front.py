@@ -316,10 +316,10 @@ def analyse(rows: list[dict[str, Any]], kinds: list[Kind], levels: list[float] |
                    "messages_at_equal_iae": msgs,
                    "messages_ratio": None if msgs is None else msgs / p["messages"]}
             for cost in ("max_tau", "tv_tau"):   # along the other kind's front in that cost
-                c = fronts.read([(q["messages"], q[cost]) for q in by_kind.get(k, [])],
-                                p["messages"])
-                row[f"{cost}_at_equal_messages"] = c
-                row[f"{cost}_ratio"] = None if c is None else c / p[cost]
+                at = fronts.read([(q["messages"], q[cost]) for q in by_kind.get(k, [])],
+                                 p["messages"])
+                row[f"{cost}_at_equal_messages"] = at
+                row[f"{cost}_ratio"] = None if at is None else at / p[cost]
             versus.append(row)
     return {"reference": ref, "levels": levels,
             "kinds": {k.name: {"axes": [{"name": a.name, "values": list(a.values),
@@ -420,7 +420,7 @@ def format_tables(result: dict[str, Any]) -> str:
         others = list(dict.fromkeys(v["kind"] for v in result["versus"]))
         cells = {(v["setting"], v["kind"]): v for v in result["versus"]}
         settings = list(dict.fromkeys(v["setting"] for v in result["versus"]))
-        star = {v["setting"]: v["scenario_setting"] for v in result["versus"]}
+        starred = {v["setting"]: v["scenario_setting"] for v in result["versus"]}
         w = max([len(n) for n in others] + [16]) + 2
         for title, value, ratio, own, fmt in (
                 (f"IAE [rad s] of each kind at {ref}'s messages (x {ref}'s IAE)",
@@ -438,7 +438,7 @@ def format_tables(result: dict[str, Any]) -> str:
                          + "".join(f"{n:>{w}}" for n in others))
             for st in settings:
                 v0 = cells[st, others[0]]
-                row = f"  {st + (' *' if star[st] else ''):26}{v0['messages']:>9.0f}" \
+                row = f"  {st + (' *' if starred[st] else ''):26}{v0['messages']:>9.0f}" \
                       f"{format(v0[own[0]], own[2]):>9}"
                 for n in others:
                     v = cells[st, n]
