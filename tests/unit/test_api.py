@@ -45,16 +45,20 @@ def test_a_run_on_an_unknown_transport_or_a_memory_realtime_run_is_refused():
         etc_cosim.run(overrides={"run.duration_s": 0.01}, clock="realtime")
 
 
-def test_the_trace_as_a_dataset_has_every_quantity_with_its_unit_and_as_a_frame_too():
-    r = etc_cosim.run(overrides={"run.duration_s": 0.05})
+@pytest.mark.parametrize("noisy", [False, True], ids=["exact", "noisy sensors"])
+def test_the_trace_as_a_dataset_has_every_quantity_with_its_unit_and_as_a_frame_too(noisy):
+    sets = {"run.duration_s": 0.05, **({"sensor.q_noise": 1e-4} if noisy else {})}
+    r = etc_cosim.run(overrides=sets)
     ds = r.dataset()
-    assert sorted(ds.data_vars) == sorted(api.UNITS)
+    traced = sorted(set(r.trace) - {"t"})     # the readings are traced only when not exact
+    assert ("q_meas" in traced) == noisy and set(traced) <= set(api.UNITS)
+    assert sorted(ds.data_vars) == traced
     for name, var in ds.data_vars.items():
         assert var.dims == ("time", "joint") and var.attrs["units"] == api.UNITS[name]
         assert (var.values == r.trace[name]).all()
     assert ds.time.attrs["units"] == "s" and list(ds.joint_name.values) == ["joint1", "joint2"]
     assert (ds.time.values == r.trace["t"]).all() and ds.sizes["time"] == 50
     frame = r.frame()
-    assert frame.shape == (50, 2 * len(api.UNITS))
+    assert frame.shape == (50, 2 * len(traced))
     assert (frame["tau_2"].to_numpy() == r.trace["tau"][:, 1]).all()
     assert frame.index.name == "time_s"

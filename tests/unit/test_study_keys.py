@@ -64,7 +64,7 @@ LEAVES = [p for p in _leaves(CELL.settings) if p != ("run", "run_id")]
 def test_the_settings_hold_every_section_and_the_tables_of_the_plugins():
     assert set(CELL.settings) == {"run", "arm", "initial", "trajectory", "disturbance",
                                   "observer", "control", "trigger", "impair", "safety", "faults",
-                                  "sweep", "compare", "montecarlo"}
+                                  "actuator", "sensor", "sweep", "compare", "montecarlo"}
     for section, table in (("trigger", "dynamic"), ("trigger", "deadband"),
                            ("trigger", "relative"), ("control", "fixed_time"),
                            ("observer", "fixed_time")):
