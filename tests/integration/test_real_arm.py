@@ -79,15 +79,17 @@ class RecordingLaw:
 
 @pytest.fixture(scope="module")
 def recorders():
-    for kind, name, cls in (("observer", "rec_observer", RecordingObserver),
-                            ("trigger", "rec_trigger", RecordingTrigger),
-                            ("law", "rec_law", RecordingLaw)):
-        if name not in REGISTRIES[kind].names():
-            REGISTRIES[kind].register(name, cls)
+    plugins = (("observer", "rec_observer", RecordingObserver),
+               ("trigger", "rec_trigger", RecordingTrigger),
+               ("law", "rec_law", RecordingLaw))
+    for kind, name, cls in plugins:
+        REGISTRIES[kind].register(name, cls)
     RecordingObserver.made.clear()
     RecordingTrigger.seen.clear()
     RecordingLaw.seen.clear()
-    return RecordingObserver, RecordingTrigger, RecordingLaw
+    yield RecordingObserver, RecordingTrigger, RecordingLaw
+    for kind, name, _ in plugins:       # the worker's next tests see only what is installed
+        REGISTRIES[kind].unregister(name)
 
 
 NOISE = ["sensor.q_noise=1e-4", "sensor.qd_noise=1e-3", "sensor.qdd_noise=0.05",
