@@ -66,6 +66,7 @@ nav:
       - Impairments and faults: faults.md
       - Sweeps and Monte Carlo: studies.md
       - Any arm: robots.md
+      - "A real arm: limits and noise": real-arm.md
   - The system:
       - Design: design.md
       - Shared networks: network.md
@@ -75,6 +76,7 @@ nav:
       - Security: security.md
       - Several hosts and the wire: deployment.md
       - Containers: containers.md
+      - A real bottleneck: bottleneck.md
   - Extending it:
       - Plugins: plugins.md
       - Python API: api.md
@@ -89,6 +91,8 @@ nav:
       - montecarlo: commands/montecarlo.md
       - compare: commands/compare.md
       - capacity: commands/capacity.md
+      - front: commands/front.md
+      - baselines: commands/baselines.md
       - bounds: commands/bounds.md
       - plot: commands/plot.md
       - probe: commands/probe.md

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -128,6 +129,14 @@ def paper_figures(trace: dict[str, np.ndarray], out_dir: Path) -> list[Path]:
     return written
 
 
+def pareto_front(points: list[tuple[str, float, float]]) -> list[tuple[float, float]]:
+    """The (messages, IAE) points of the Pareto front, by messages: of the points a log-log plot
+    can show (not NaN, > 0), those no other is at or below on both axes; equal points once."""
+    shown = [(x, y) for _, x, y in points if x == x and y == y and x > 0 and y > 0]
+    return sorted({(x, y) for x, y in shown
+                   if not any(x2 <= x and y2 <= y and (x2, y2) != (x, y) for x2, y2 in shown)})
+
+
 def pareto(points: list[tuple[str, float, float]], path: Path,
            xlabel: str = "gated messages sent (sample + command links)",
            ylabel: str = "IAE of e_p, summed over joints [rad s]") -> None:
@@ -136,8 +145,7 @@ def pareto(points: list[tuple[str, float, float]], path: Path,
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 5.5))
     shown = [(lb, x, y) for lb, x, y in points if x == x and y == y and x > 0 and y > 0]
-    front = sorted((x, y) for lb, x, y in shown
-                   if not any(x2 <= x and y2 <= y and (x2, y2) != (x, y) for _, x2, y2 in shown))
+    front = pareto_front(points)
     if front:
         ax.step([x for x, _ in front], [y for _, y in front], "k--", lw=0.8, where="post",
                 label="Pareto front")
@@ -230,4 +238,64 @@ def capacity(policy: str, points: list[tuple[int, dict[str, Any]]], max_error: f
                       "(filled: within every bound)", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+FrontPoint = tuple[float, float, float, float, bool]   # messages, IAE, max |tau|, TV, own
+
+
+def fronts(curves: dict[str, list[FrontPoint]], path: Path, torque_path: Path) -> None:
+    """`etc-cosim front`'s figures: per kind, every setting (open markers) and its Pareto front
+    (a line through filled markers), log-log; a star on each kind's own scenario setting.
+    `path`: messages against IAE; `torque_path`: against max |tau| and the TV of tau."""
+    from etc_cosim.outputs.fronts import front
+
+    plt = _pyplot()
+
+    def draw(ax: Any, cost: int, ylabel: str) -> None:
+        for i, (kind, pts) in enumerate(curves.items()):
+            ok = [p for p in pts if all(math.isfinite(v) and v > 0 for v in (p[0], p[cost]))]
+            colour = f"C{i % 10}"
+            ax.plot([p[0] for p in ok], [p[cost] for p in ok], "o", mfc="none", ms=6,
+                    color=colour, alpha=0.6)
+            line = [ok[j] for j in front([(p[0], p[cost]) for p in ok])]
+            ax.plot([p[0] for p in line], [p[cost] for p in line], "o-", ms=5, lw=1.4,
+                    color=colour, label=f"{kind} ({len(line)} of {len(pts)} on its front)")
+            for p in ok:
+                if p[4]:
+                    ax.plot(p[0], p[cost], "*", ms=14, color=colour, mec="k", mew=0.6)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("gated messages sent (sample + command links)")
+        ax.set_ylabel(ylabel)
+        ax.grid(True, which="both", lw=0.3)
+
+    fig, (ax, zoom) = plt.subplots(1, 2, figsize=(14, 6))
+    draw(ax, 1, "IAE of e_p, summed over joints [rad s]")
+    ax.set_title("messages against tracking error: each trigger over its own parameters\n"
+                 "(open: every setting; line: its Pareto front; star: the scenario's setting)",
+                 fontsize=10)
+    ax.legend(fontsize=8)
+    draw(zoom, 1, "IAE of e_p, summed over joints [rad s]")
+    iae = [p[1] for pts in curves.values() for p in pts if math.isfinite(p[1]) and p[1] > 0]
+    if iae:
+        lo, hi = min(iae) * 0.97, min(iae) * 2.0
+        near = [p[0] for pts in curves.values() for p in pts
+                if math.isfinite(p[1]) and lo <= p[1] <= hi and p[0] > 0]
+        zoom.set_ylim(lo, hi)
+        if near:
+            zoom.set_xlim(min(near) / 1.3, max(near) * 1.3)
+        zoom.set_title("the same, IAE within 2x of the best measured", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.5))
+    draw(axes[0], 2, "max |tau|, worst joint [N m]")
+    draw(axes[1], 3, "total variation of tau, summed over joints [N m]")
+    axes[0].set_title("messages against peak torque", fontsize=10)
+    axes[1].set_title("messages against torque chattering", fontsize=10)
+    axes[1].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(torque_path, dpi=110)
     plt.close(fig)

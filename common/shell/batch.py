@@ -40,8 +40,8 @@ def fingerprint(data: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-FIGURE_SETS = ("study", "compare", "capacity")   # metrics.study (sweep, montecarlo),
-                                                 # metrics.compare, metrics.capacity
+FIGURE_SETS = ("study", "compare", "front", "capacity")   # metrics.study (sweep, montecarlo),
+# metrics.compare (compare; front: no series), metrics.capacity
 
 
 @dataclass(frozen=True)
@@ -50,8 +50,9 @@ class Cell:
 
     `figures` names what its row keeps: "study" (the sweep's and Monte Carlo's figures) or
     "compare" (`metrics.compare` from the scenario's compare.settle_s on, and the trace columns
-    `metrics.SERIES` returned beside the row for the overlays) or "capacity" (a fleet run:
-    `metrics.capacity` from the scenario's compare.settle_s on).
+    `metrics.SERIES` returned beside the row for the overlays) or "front" (the same figures
+    without the series) or "capacity" (a fleet run: `metrics.capacity` from the scenario's
+    compare.settle_s on).
     """
 
     params: dict[str, Any]                 # what this cell varies, as the table shows it
@@ -109,14 +110,16 @@ def run_cell(cell: Cell) -> dict[str, Any]:
             return {"key": cell.key, **cell.params, **figures, "error": error,
                     "wall_s": time.perf_counter() - t0, "worker": _worker_name()}
         rep, trace = (_memory if cell.transport == "memory" else _zenoh)(cell)
-        if cell.figures == "compare":
+        if cell.figures in ("compare", "front"):
             figures = metrics.compare(rep, trace, cell.settings["compare"]["settle_s"])
-            series = {k: trace[k] for k in metrics.SERIES}
+            if cell.figures == "compare":
+                series = {k: trace[k] for k in metrics.SERIES}
         else:
             figures = metrics.study(rep, trace)
     except Exception as exc:   # a run that fails is a result of its own, stored like the others
-        keys = {"compare": metrics.compare_keys(), "capacity": metrics.capacity_keys()}.get(
-            cell.figures, (*metrics.FIGURES, "converged"))
+        keys = {"compare": metrics.compare_keys(), "front": metrics.compare_keys(),
+                "capacity": metrics.capacity_keys()}.get(cell.figures,
+                                                         (*metrics.FIGURES, "converged"))
         figures = {k: float("nan") for k in keys}
         if cell.figures != "capacity":
             figures["converged"] = False
