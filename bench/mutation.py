@@ -289,8 +289,9 @@ def mutmut_config(group: Group, dirs: dict[str, str]) -> str:
         "source_paths": [top_package(dirs)],
         "only_mutate": only,
         "pytest_add_cli_args_test_selection": list(group.tests),
-        # in mutmut's own process: its hooks see no test that ran in an xdist worker
-        "pytest_add_cli_args": ["-n", "0"],
+        # in mutmut's own process: its hooks see no test that ran in an xdist worker; every test
+        # of the group's files, the slow ones too (a test moved under `slow` still kills)
+        "pytest_add_cli_args": ["-n", "0", "-m", "not quarantine and not docker"],
         "also_copy": ["conftest.py", "sitecustomize.py", *group.data],
         # a mutant's tests get 15 times (their clean time + 5 s): the machine is shared, and the
         # clean time was measured under the same load

@@ -17,6 +17,7 @@ FIGURES = ("samples", "triggers", "links", "rejections", "tracking", "observer",
            "plant", "arm")
 
 
+@pytest.mark.slow
 def test_run_from_python_gives_the_figures_of_the_command_line_on_both_transports(tmp_path):
     cli("run", "--quiet", "--set", "run.duration_s=1", "--json", str(tmp_path / "z.json"),
         "--trace", str(tmp_path / "z.npz"))

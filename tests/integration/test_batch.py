@@ -66,15 +66,17 @@ class DaskCluster:
             c.wait_for_workers(workers, timeout=60)
 
     def stop(self) -> None:
-        for p in [*self.workers, self.scheduler]:
-            if p.poll() is None:
-                p.terminate()
-        for p in [*self.workers, self.scheduler]:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+        # the workers first: a worker whose scheduler is gone retries it for its full timeout
+        for group in (self.workers, [self.scheduler]):
+            for p in group:
+                if p.poll() is None:
+                    p.terminate()
+            for p in group:
+                try:
+                    p.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait()
 
 
 @pytest.fixture
@@ -94,6 +96,7 @@ def local(tmp_path_factory) -> dict[str, dict]:
     return rows(out)
 
 
+@pytest.mark.slow
 @ON_LOCAL
 def test_a_sweep_on_a_dask_cluster_gives_exactly_the_rows_of_the_local_run(tmp_path, local,
                                                                            dask_cluster):
@@ -103,6 +106,7 @@ def test_a_sweep_on_a_dask_cluster_gives_exactly_the_rows_of_the_local_run(tmp_p
     assert workers(tmp_path) == {"w0", "w1"}          # both of that cluster's workers ran cells
 
 
+@pytest.mark.slow
 @ON_LOCAL
 def test_the_scheduler_address_may_come_from_the_environment(tmp_path, local, dask_cluster):
     env = {**os.environ, "DASK_SCHEDULER_ADDRESS": dask_cluster.address}
@@ -122,6 +126,7 @@ def _wait_rows(folder: Path, n: int, proc: subprocess.Popen, timeout_s: float = 
         time.sleep(0.05)
 
 
+@pytest.mark.slow
 @ON_LOCAL
 def test_a_worker_killed_mid_sweep_costs_only_its_cells(tmp_path, local, dask_cluster):
     grid = [*GRID[:-1], "run.duration_s=3"]          # long enough to be caught mid-run
@@ -144,6 +149,7 @@ def test_a_worker_killed_mid_sweep_costs_only_its_cells(tmp_path, local, dask_cl
     _same(rows(tmp_path), rows(reference))
 
 
+@pytest.mark.slow
 @ON_LOCAL
 def test_an_interrupted_sweep_started_again_computes_only_the_missing_runs(tmp_path, local):
     # a test run in the background (`cmd &`) starts with SIGINT ignored, and so would the
@@ -171,6 +177,7 @@ def test_an_interrupted_sweep_started_again_computes_only_the_missing_runs(tmp_p
     assert "(0 computed now, 8 from" in again.stdout
 
 
+@pytest.mark.slow
 def test_an_unreachable_scheduler_fails_fast_naming_its_address(tmp_path):
     address = f"tcp://127.0.0.1:{free_port()}"
     t0 = time.monotonic()
@@ -180,6 +187,7 @@ def test_an_unreachable_scheduler_fails_fast_naming_its_address(tmp_path):
     assert time.monotonic() - t0 < 15
 
 
+@pytest.mark.slow
 def test_a_folder_of_another_study_is_refused_not_mixed_in(tmp_path):
     cli("sweep", "--loss", "0", "--delay-ms", "0", "--set", "run.duration_s=0.5", "--out",
         str(tmp_path))
@@ -208,6 +216,7 @@ def test_bad_axes_and_distributions_are_refused_naming_the_setting(tmp_path, arg
     assert res.returncode == 2 and named in res.stderr and "Traceback" not in res.stderr
 
 
+@pytest.mark.slow
 def test_montecarlo_draws_the_same_runs_for_the_same_command_and_summarises_them(tmp_path):
     args = ["montecarlo", "--runs", "4", "--seed", "7", "--set", "run.duration_s=2",
             "--draw", "initial.q[0]=uniform(-0.2, 0.2)", "--draw", "impair.seed=integers(0, 99)",

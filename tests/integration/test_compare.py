@@ -17,6 +17,7 @@ from tests.integration.conftest import ON_PAPER
 SCENARIOS = "scenarios"
 
 
+@pytest.mark.slow
 @ON_PAPER
 @pytest.mark.parametrize("kind", ["dynamic", "slack_budget"])
 def test_the_dynamic_triggers_send_no_more_than_the_papers_and_track_to_1e_3_rad(paper, kind):
@@ -68,6 +69,7 @@ def _compare(tmp_path, transport, files):
     return res.stdout, rows, out
 
 
+@pytest.mark.slow
 def test_compare_over_four_variants_on_zenoh_gives_the_table_of_memory(tmp_path):
     files = []
     for name, text in VARIANTS.items():
@@ -94,8 +96,7 @@ def _cells(lines: list[str], label: str, start: int = 0) -> list[str]:
     return line[len(label):].split()
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("transport", ["memory", "zenoh"])
+@pytest.mark.parametrize("transport", ["memory", pytest.param("zenoh", marks=pytest.mark.slow)])
 def test_the_savings_of_periodic_variants_in_the_table_by_number(tmp_path, transport):
     """Periodic N over 250 samples sends ceil(250 / N) samples per joint, each answered by one
     command: N = 4 saves 374 of 500 messages per link (74.80 %), N = 5 saves 400 (80.00 %), and
@@ -123,6 +124,7 @@ def test_the_savings_of_periodic_variants_in_the_table_by_number(tmp_path, trans
         assert rows[i]["gated_messages"] == 4 * per_joint
 
 
+@pytest.mark.slow
 def test_the_papers_figs_13_14_in_one_command_and_a_second_run_reuses_every_variant(tmp_path):
     variants = ",".join(f"{SCENARIOS}/{n}.toml" for n in ("paper", "paper-rho-0.01",
                                                          "paper-no-etc"))

@@ -70,7 +70,8 @@ def routers(pki):
         r.stop()
 
 
-@pytest.mark.parametrize("killed", [0, 1], ids=["the plant's router", "the controller's router"])
+@pytest.mark.parametrize("killed", [pytest.param(0, marks=pytest.mark.slow), 1],
+                         ids=["the plant's router", "the controller's router"])
 def test_a_secure_run_survives_the_kill_of_a_router_bit_for_bit(tmp_path, pki, routers, memory,
                                                               killed):
     run_id = f"failover-{killed}"

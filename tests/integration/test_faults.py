@@ -15,7 +15,8 @@ from etc_cosim.shell.options import DEFAULTS
 from tests.helpers import wait_for_samples
 
 
-@pytest.mark.parametrize("policy", ["brake", "hold", "gravity"])
+@pytest.mark.parametrize("policy", ["hold", *(pytest.param(p, marks=pytest.mark.slow)
+                                              for p in ("brake", "gravity"))])
 def test_a_killed_controller_is_replaced_and_the_run_recovers(tmp_path, router, procs, policy):
     run_id = f"kill-{policy}"
     # 12 s: the replacement was back within 2,100 samples at a load of 20 on two cores
@@ -90,6 +91,7 @@ def test_a_controller_killed_for_30_s_of_a_40_s_run_leaves_the_arm_braked(tmp_pa
     assert e_p[-1].max() <= 1e-3
 
 
+@pytest.mark.slow
 def test_a_hung_controller_is_declared_gone_within_the_lease(tmp_path, router, procs):
     run_id = "hung"
     lease_ms = 1000

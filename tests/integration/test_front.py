@@ -101,6 +101,7 @@ def test_every_printed_figure_is_the_hand_computation_of_the_measured_ones(first
     assert (out / "front-torque.png").read_bytes()[:4] == b"\x89PNG"
 
 
+@pytest.mark.slow
 def test_the_same_front_again_computes_only_a_new_setting(first, tmp_path):
     out, _ = first
     res = cli(*ARGS, "--axis", "periodic.period_samples=20,50,100", "--out", str(out),

@@ -90,6 +90,7 @@ def test_zenoh_equals_memory_bit_for_bit_under_impairments(tmp_path):
     assert rep["plant"] == mem.report["plant"]
 
 
+@pytest.mark.slow
 def test_realtime_applies_impairments_in_wall_time(tmp_path):
     cli("run", "--clock", "realtime", "--set", "run.duration_s=2",
         "--set", "impair.command.delay_ms=3", "--set", "impair.sample.loss=0.2",
@@ -106,6 +107,7 @@ def test_realtime_applies_impairments_in_wall_time(tmp_path):
     assert all(p["sent_messages"] == p["received_messages"] + p["lost_messages"] for p in sample)
 
 
+@pytest.mark.slow
 def test_resend_after_costs_messages_and_buys_tracking_under_heavy_loss():
     lossy = ["run.duration_s=20", "impair.sample.loss=0.3", "impair.command.loss=0.3"]
     plain = run_memory(config.load(None, lossy)).report

@@ -35,6 +35,7 @@ print(json.dumps({"bare": {n: iu.find_spec(n) is not None for n in BARE},
 """
 
 
+@pytest.mark.slow
 @pytest.mark.xdist_group("install")   # one at a time: both build in the tree (build/, egg-info)
 @pytest.mark.parametrize("editable", [False, True], ids=["pip install .", "pip install -e ."])
 def test_the_install_holds_one_top_level_package(tmp_path, editable):
@@ -102,6 +103,7 @@ def _on_a_terminal(args: list[str], timeout_s: float = 120) -> tuple[int, str]:
         os.close(leader)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("transport", "duration_s"), [("memory", 20), ("zenoh", 3)])
 def test_run_shows_progress_on_a_terminal_and_only_there(tmp_path, transport, duration_s):
     """Long enough to take more than the progress line's first 0.25 s."""

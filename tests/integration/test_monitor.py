@@ -145,7 +145,7 @@ def test_listening_changes_nothing(recorded):
     assert_bitwise_equal(run_memory(config.load(None, ["run.duration_s=2"])).trace, trace)
 
 
-@pytest.mark.parametrize("role", ["observer", "controller"])
+@pytest.mark.parametrize("role", [pytest.param("observer", marks=pytest.mark.slow), "controller"])
 def test_a_monitored_peer_joins_only_once_the_monitor_is_there(tmp_path, router, procs, role):
     """The plant starts on its peers' tokens, so a peer that announced itself before it knew of
     the monitor's subscription could send its first message past the monitor (the first

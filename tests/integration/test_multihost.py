@@ -130,6 +130,7 @@ def runs(hosts, tmp_path_factory):
     return out, wires
 
 
+@pytest.mark.slow
 def test_three_host_run_equals_the_memory_run_bit_for_bit(runs):
     out, _ = runs
     for name, sets in (("etc", []), ("no_etc", ["trigger.etc=false"])):

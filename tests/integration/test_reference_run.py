@@ -28,7 +28,7 @@ def test_both_triggers_save_at_least_95_percent_on_each_joint(paper):
         assert all(s >= 95.0 for s in tr[name]["saved_pct"]), tr[name]
 
 
-@pytest.mark.parametrize("run", ["paper", "no_etc"])
+@pytest.mark.parametrize("run", ["paper", pytest.param("no_etc", marks=pytest.mark.slow)])
 def test_tracks_to_1e_3_rad_and_estimates_w_to_1e_7(run, request):
     rep = request.getfixturevalue(run).report
     assert max(rep["tracking"]["abs_e_p_final"]) <= 1e-3
@@ -70,13 +70,23 @@ def test_events_and_gated_messages_equal_an_independent_replay_of_the_triggers(p
         assert [p["received_messages"] for p in per] == events
 
 
-def test_no_etc_sends_one_sample_and_one_command_per_joint_per_period(no_etc):
+def _one_message_per_joint_per_period(report: dict, samples: int) -> None:
     for link in ("sample", "command"):
-        per = no_etc.report["links"][link]["per_joint"]
-        assert [p["sent_messages"] for p in per] == [40_000, 40_000]
-        assert no_etc.report["links"][link]["saved_messages_pct"] == 0.0
-    assert no_etc.report["links"]["measurement"]["sent_messages"] == 40_000
-    assert no_etc.report["links"]["estimate"]["received_messages"] == 40_000
+        per = report["links"][link]["per_joint"]
+        assert [p["sent_messages"] for p in per] == [samples, samples]
+        assert report["links"][link]["saved_messages_pct"] == 0.0
+    assert report["links"]["measurement"]["sent_messages"] == samples
+    assert report["links"]["estimate"]["received_messages"] == samples
+
+
+def test_no_etc_sends_one_sample_and_one_command_per_joint_per_period():
+    rep = run_memory(config.load(None, ["trigger.etc=false", "run.duration_s=0.5"])).report
+    _one_message_per_joint_per_period(rep, 500)
+
+
+@pytest.mark.slow
+def test_no_etc_sends_one_sample_and_one_command_per_joint_per_period_over_40_s(no_etc):
+    _one_message_per_joint_per_period(no_etc.report, 40_000)
 
 
 def test_nothing_is_rejected_or_lost_in_a_clean_run(paper):

@@ -106,6 +106,7 @@ def _panda_over_zenoh_equals_memory(tmp_path: Path, duration_s: float) -> None:
     assert trace["q"].shape == (round(duration_s * 1000), 7)
 
 
+@pytest.mark.slow
 def test_the_panda_over_zenoh_equals_its_memory_run_bit_for_bit(tmp_path):
     _panda_over_zenoh_equals_memory(tmp_path, 3.0)
 

@@ -53,11 +53,13 @@ def _compare_with_memory(tmp_path, name: str, args: list[str], duration_s: float
     assert counters(rep) == counters(mem.report)
 
 
-@pytest.mark.parametrize("name", list(VARIANTS))
+@pytest.mark.parametrize("name", [n if n in ("paper", "noisy_limited") else
+                                  pytest.param(n, marks=pytest.mark.slow) for n in VARIANTS])
 def test_zenoh_lockstep_equals_the_memory_run_bit_for_bit(tmp_path, name):
     _compare_with_memory(tmp_path, name, VARIANTS[name], 3.0)
 
 
+@pytest.mark.slow
 def test_every_link_through_python_callbacks_gives_the_same_run(tmp_path):
     """--no-hot-link: the estimate and the measurement reach their nodes like the other links."""
     _compare_with_memory(tmp_path, "callbacks", [], 3.0, flags=("--no-hot-link",))
@@ -91,7 +93,7 @@ class Eavesdropper:
         self.session.close()
 
 
-@pytest.mark.parametrize("etc", [True, False])
+@pytest.mark.parametrize("etc", [True, pytest.param(False, marks=pytest.mark.slow)])
 def test_an_independent_subscriber_recounts_every_gated_message(tmp_path, router, etc):
     run_id = f"count-{'etc' if etc else 'periodic'}"
     ear = Eavesdropper(router, run_id)
@@ -125,6 +127,7 @@ def test_an_independent_subscriber_recounts_every_gated_message(tmp_path, router
             assert sent == [1500, 1500]    # one per joint per sample period
 
 
+@pytest.mark.slow
 def test_two_runs_on_one_router_at_once_each_equal_their_solo_runs(tmp_path, router, procs):
     runs = {"iso-a": [], "iso-b": ["--set", "trigger.etc=false"]}
     started = {
@@ -145,6 +148,7 @@ def test_two_runs_on_one_router_at_once_each_equal_their_solo_runs(tmp_path, rou
         assert counters(rep) == counters(mem.report)
 
 
+@pytest.mark.slow
 def test_realtime_run_paces_on_the_wall_clock_and_reports_its_misses(tmp_path):
     t0 = time.monotonic()
     cli("run", "--clock", "realtime", "--set", "run.duration_s=2", "--quiet",
@@ -207,6 +211,7 @@ def test_run_fails_clearly_when_a_role_cannot_start(tmp_path):
     assert res.returncode == 2 and "arm.l" in res.stderr
 
 
+@pytest.mark.slow
 def test_probe_reports_each_live_role_for_container_healthchecks(tmp_path, router, procs):
     run = procs.start([*CLI, "run", "--connect", router.endpoint, "--run-id", "probed",
                        "--set", "run.duration_s=40", "--quiet"],

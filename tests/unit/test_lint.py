@@ -4,6 +4,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from tests import layering
 
 ROOT = Path(__file__).parents[2]
@@ -27,6 +29,7 @@ def installed_layout(tmp: Path) -> Path:
     return tmp
 
 
+@pytest.mark.slow
 def test_mypy_is_clean(tmp_path):
     tree = installed_layout(tmp_path)
     cmd = [sys.executable, "-m", "mypy", "--config-file", str(ROOT / "pyproject.toml"),
