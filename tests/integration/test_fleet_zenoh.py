@@ -20,7 +20,8 @@ NETWORKS = {
 }
 
 
-@pytest.mark.parametrize("name", list(NETWORKS))
+@pytest.mark.parametrize("name", [n if n == "ethernet_loss" else
+                                  pytest.param(n, marks=pytest.mark.slow) for n in NETWORKS])
 def test_three_arms_over_zenoh_equal_their_memory_run_bit_for_bit(tmp_path, name):
     duration_s, sets = NETWORKS[name]
     sets = [*sets, f"run.duration_s={duration_s}"]
