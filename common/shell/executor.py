@@ -18,6 +18,7 @@ import sys
 from collections.abc import Iterator
 from typing import Any
 
+import dask
 from distributed import Client, LocalCluster, as_completed
 
 from etc_cosim.outputs.progress import Bar
@@ -27,6 +28,11 @@ from etc_cosim.shell.batch import Cell, ExecutorError, run_cell
 SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
 CONNECT_TIMEOUT_S = 5.0       # an unreachable scheduler fails this fast
 TASK_RETRIES = 2              # a cell whose worker raised is tried this many more times
+# The embedded workers are forked, not spawned: a spawned worker imports Dask and numpy again, 2 s
+# of every study's start on a 2-core machine (docs/choices.md). Dask's own setting still decides
+# where the environment names one.
+METHOD_ENV = "DASK_DISTRIBUTED__WORKER__MULTIPROCESSING_METHOD"
+_START = {} if METHOD_ENV in os.environ else {"distributed.worker.multiprocessing-method": "fork"}
 
 
 @contextlib.contextmanager
@@ -49,8 +55,9 @@ def cluster(scheduler: str | None, workers: int | None, quiet: bool = False) -> 
     # disposition survives their exec) and this process alone stops the study, in order.
     old = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        local = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                             dashboard_address=":0", silence_logs=logging.ERROR)
+        with dask.config.set(_START):
+            local = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                 dashboard_address=":0", silence_logs=logging.ERROR)
     finally:
         signal.signal(signal.SIGINT, old)
     with local, Client(local, set_as_default=False) as client:
