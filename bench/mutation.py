@@ -514,9 +514,13 @@ def run_mutmut(root: Path, patterns: list[str], max_children: int, deadline: flo
                     proc.wait()
                 return -1, time.monotonic() - t0
             time.sleep(0.5)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:   # Ctrl-C, or SIGTERM (CI's timeout): mutmut's whole group goes too
         os.killpg(proc.pid, signal.SIGINT)
-        proc.wait()
+        try:
+            proc.wait(30)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
         raise
     finally:
         log.close()
@@ -606,13 +610,21 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
+def _terminated(_signum: int, _frame: object) -> None:
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse(argv)
+    signal.signal(signal.SIGTERM, _terminated)   # stop as on Ctrl-C: nothing left running
     try:
         return measure(args)
     except Refused as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("stopped: the mutants measured so far are cached", file=sys.stderr)
+        return 130
 
 
 def measure(args: argparse.Namespace) -> int:

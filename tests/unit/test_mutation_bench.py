@@ -167,3 +167,49 @@ def test_a_measured_module_has_its_mutants_killed(tmp_path, capsys):
                if line.startswith("common/core/triggers/periodic.py"))
     killed, total, _, no_tests = (int(x) for x in row.split()[1:5])
     assert total >= 10 and no_tests == 0 and killed >= total - 2, row
+
+
+@pytest.mark.slow
+def test_a_terminated_check_leaves_nothing_running(tmp_path):
+    """CI's timeout sends SIGTERM: the bench stops mutmut's whole process group and exits 130,
+    with no mutmut process left behind to load the steps after it."""
+    import os
+    import signal
+    import subprocess
+    import time
+
+    bench = Path(__file__).parents[2] / "bench" / "mutation.py"
+    proc = subprocess.Popen([sys.executable, str(bench), "--group", "core", "--module",
+                             "common/core/triggers/periodic.py", "--work", str(tmp_path)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+    def in_stage() -> list[int]:
+        """The processes working in the stage under --work, and what mutmut started there."""
+        pids = []
+        for d in filter(str.isdigit, os.listdir("/proc")):
+            try:
+                if os.readlink(f"/proc/{d}/cwd").startswith(str(tmp_path)):
+                    pids.append(int(d))
+            except OSError:
+                pass
+        return pids
+
+    def mutmut_running() -> bool:
+        for pid in in_stage():
+            try:
+                if b"mutmut" in Path(f"/proc/{pid}/cmdline").read_bytes():
+                    return True
+            except OSError:
+                pass
+        return False
+
+    deadline = time.monotonic() + 300
+    while not mutmut_running():
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
+        time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    time.sleep(1)
+    assert in_stage() == []
