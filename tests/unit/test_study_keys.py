@@ -64,7 +64,8 @@ LEAVES = [p for p in _leaves(CELL.settings) if p != ("run", "run_id")]
 def test_the_settings_hold_every_section_and_the_tables_of_the_plugins():
     assert set(CELL.settings) == {"run", "arm", "initial", "trajectory", "disturbance",
                                   "observer", "control", "trigger", "impair", "safety", "faults",
-                                  "actuator", "sensor", "sweep", "compare", "montecarlo"}
+                                  "actuator", "sensor", "network", "fleet", "sweep", "compare",
+                                  "montecarlo"}
     for section, table in (("trigger", "dynamic"), ("trigger", "deadband"),
                            ("trigger", "relative"), ("control", "fixed_time"),
                            ("observer", "fixed_time")):
@@ -90,6 +91,7 @@ def test_the_run_id_alone_does_not_change_the_key():
     "trigger.dynamic.theta=9", "trigger.deadband.delta_nu=0.2", "trigger.relative.sigma=0.4",
     "impair.sample.loss=0.1", "safety.max_abs_q=50", "faults.controller_away_s=[0.001, 0.002]",
     'sweep.vary=["run.substeps=1,2"]', "compare.settle_s=5", "montecarlo.seed=3",
+    'network.model="can"', "fleet.arms=2",
 ])
 def test_a_setting_changed_from_the_command_line_changes_the_key(setting):
     assert make_cell({}, None, [*BASE, setting], "memory").key != CELL.key
