@@ -89,6 +89,7 @@ def test_the_study_writes_its_table_summary_and_figures(study):
         assert (out / f"capacity-{p}.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_a_study_started_again_computes_only_what_its_store_lacks(study, tmp_path):
     out, summary = study
     again = capacity.run(None, BASE, POLICIES, BOUNDS, "memory", out, 1, None, False, False)

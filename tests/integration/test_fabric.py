@@ -20,6 +20,7 @@ def _router(listen: str, *connect: str) -> subprocess.Popen:
     return p
 
 
+@pytest.mark.slow
 def test_a_run_across_two_linked_routers_equals_the_memory_run(tmp_path):
     a, b = (f"tcp/127.0.0.1:{free_port()}" for _ in range(2))
     routers = [_router(a), _router(b, a)]

@@ -36,6 +36,9 @@ def _log_read(line, x0):
     return None
 
 
+pytestmark = pytest.mark.xdist_group("front")   # its module fixture: once, on one worker
+
+
 @pytest.fixture(scope="module")
 def first(tmp_path_factory):
     out = tmp_path_factory.mktemp("front")

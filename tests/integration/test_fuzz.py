@@ -1,5 +1,6 @@
-"""Bad input changes nothing: 10,000 hostile payloads on every control key of a live run, each
-refused by the node it reaches and counted under its key and the reason it was built to have."""
+"""Bad input changes nothing: thousands of hostile payloads (2,500; 10,000 under slow) on every
+control key of a live run, each refused by the node it reaches and counted under its key and the
+reason it was built to have."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from collections import Counter
 from typing import Any
 
 import msgpack
+import pytest
 import zenoh
 
 from etc_cosim import config
@@ -37,7 +39,6 @@ from tests.helpers import CLI, assert_bitwise_equal, load_run
 
 RUN = "fuzzed"
 N = 2
-N_PAYLOADS = 10_000
 FAR = 10**7            # a sample index or sequence number far beyond any of this run's
 H = 1e-3
 
@@ -181,8 +182,10 @@ def _key_of(link: str, joint: int | None) -> str:
     return link if joint is None else f"{link}/{joint}"
 
 
-def test_ten_thousand_hostile_payloads_are_each_refused_for_their_reason_and_change_nothing(
-        tmp_path, router):
+@pytest.mark.parametrize(("n_payloads", "duration_s"), [
+    (2_500, 6), pytest.param(10_000, 15, marks=pytest.mark.slow)])
+def test_thousands_of_hostile_payloads_are_each_refused_for_their_reason_and_change_nothing(
+        tmp_path, router, n_payloads, duration_s):
     keys, codec = Keys(RUN, N), Codec(RUN, N)
     targets = [(MEASUREMENT, None), (ESTIMATE, None),
                *((link, j) for link in (SAMPLE, COMMAND, NOCOMMAND) for j in range(N))]
@@ -211,7 +214,7 @@ def test_ten_thousand_hostile_payloads_are_each_refused_for_their_reason_and_cha
 
     subs = [session.declare_subscriber(k, listen) for k in captured]
     run = subprocess.Popen([*CLI, "run", "--connect", router.endpoint, "--run-id", RUN,
-                            "--set", "run.duration_s=15", "--quiet",
+                            "--set", f"run.duration_s={duration_s}", "--quiet",
                             "--json", str(tmp_path / "f.json"), "--trace", str(tmp_path / "f.npz")],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     expected: dict[str, Counter[str]] = {}
@@ -231,7 +234,7 @@ def test_ten_thousand_hostile_payloads_are_each_refused_for_their_reason_and_cha
                                           congestion_control=zenoh.CongestionControl.BLOCK,
                                           reliability=zenoh.Reliability.RELIABLE)
                 for lk, j in targets]
-        for i in range(N_PAYLOADS):
+        for i in range(n_payloads):
             t = i % len(targets)
             payload, reason = fuzzers[t].payload()
             _expect_refusal(codec, *targets[t], payload, reason)
@@ -255,15 +258,15 @@ def test_ten_thousand_hostile_payloads_are_each_refused_for_their_reason_and_cha
             run.kill()
             run.wait()
     rep, trace = load_run(tmp_path, "f")
-    assert rep["samples"] == [15_000, 15_000], "the run finished; no node crashed"
+    assert rep["samples"] == [duration_s * 1000] * 2, "the run finished; no node crashed"
     got = {node: Counter(r) for node, r in rep["rejections"].items()}
     assert got == expected, json.dumps({"got": rep["rejections"], "expected": expected},
                                        indent=1, sort_keys=True)
-    assert sum(sum(c.values()) for c in expected.values()) == N_PAYLOADS
+    assert sum(sum(c.values()) for c in expected.values()) == n_payloads
     for name in ("measurement", "estimate", "sample", "command"):
         link = rep["links"][name]
         assert link["received_messages"] == link["sent_messages"], name
-    clean = run_memory(config.load(None, ["run.duration_s=15"]))
+    clean = run_memory(config.load(None, [f"run.duration_s={duration_s}"]))
     assert_bitwise_equal(clean.trace, trace)
 
 

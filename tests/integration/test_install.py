@@ -58,6 +58,7 @@ def test_the_install_holds_one_top_level_package(tmp_path, editable):
         assert Path(found["plant"]).is_relative_to(env_dir)
 
 
+@pytest.mark.slow
 def test_a_folder_holding_packages_of_the_same_names_cannot_hijack_a_run(tmp_path):
     """`etc-cosim run` started in a folder with a `common/` and an `etc_cosim/` that raise on
     import still runs the scenario over Zenoh, with the same counters as the reference run."""

@@ -144,6 +144,7 @@ def test_three_host_run_equals_the_memory_run_bit_for_bit(runs):
         assert counters(rep) == counters(mem.report)
 
 
+@pytest.mark.slow
 def test_wire_counters_show_what_the_triggers_save_on_the_remote_link(runs):
     out, wires = runs
     reps = {name: json.loads((out / name / "report.json").read_text())

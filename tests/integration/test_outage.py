@@ -60,6 +60,7 @@ def test_after_30_s_of_damped_gravity_compensation_the_arm_converges_again():
     assert max(other.report["tracking"]["abs_e_p_final"]) <= 1e-3
 
 
+@pytest.mark.slow
 def test_a_scripted_outage_over_zenoh_equals_the_memory_run(tmp_path):
     sets = ["run.duration_s=3", "faults.controller_away_s=[0.5, 2]"]
     mem = run_memory(config.load(None, sets))

@@ -77,6 +77,9 @@ class RecordingLaw:
         return self.inner.phi_and_part(e)
 
 
+pytestmark = pytest.mark.xdist_group("real_arm")   # its module fixture: once, on one worker
+
+
 @pytest.fixture(scope="module")
 def recorders():
     plugins = (("observer", "rec_observer", RecordingObserver),

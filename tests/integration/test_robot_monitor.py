@@ -12,7 +12,8 @@ import pytest
 
 from tests.helpers import cli, load_run
 
-pytestmark = pytest.mark.xdist_group("robot_monitor")   # its module fixtures: once, on one worker
+pytestmark = [pytest.mark.xdist_group("robot_monitor"),   # its module fixtures: once, on one worker
+              pytest.mark.slow]
 
 pa = pytest.importorskip("etc_cosim.core.pinocchio_arm")   # the robots extra
 rr_chunk = pytest.importorskip("rerun.chunk")

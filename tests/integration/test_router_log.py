@@ -49,6 +49,7 @@ def secure_monitored(tmp_path_factory) -> tuple[Path, str]:
     return tmp, log
 
 
+@pytest.mark.slow
 def test_a_secure_run_with_a_monitor_ends_without_a_word_from_the_router(secure_monitored):
     _, log = secure_monitored
     assert log_problems(log) == []
@@ -58,6 +59,7 @@ def test_a_plain_run_ends_without_a_word_from_the_router(tmp_path):
     assert log_problems(_run_with_router(tmp_path, None, [])) == []
 
 
+@pytest.mark.slow
 def test_the_access_control_lets_the_monitor_hear_the_ground_truth(secure_monitored):
     rr_chunk = pytest.importorskip("rerun.chunk")
     tmp, _ = secure_monitored

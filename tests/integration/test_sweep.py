@@ -5,6 +5,8 @@ from __future__ import annotations
 import csv
 import json
 
+import pytest
+
 from etc_cosim import config
 from etc_cosim.outputs.metrics import FIGURES, study
 from etc_cosim.shell.reference import run_memory
@@ -37,6 +39,7 @@ def test_sweep_refuses_a_bad_grid_naming_it():
     assert res.returncode == 2 and "loss" in res.stderr and "1.5" in res.stderr
 
 
+@pytest.mark.slow
 def test_plot_writes_the_paper_figures_from_a_trace(tmp_path):
     cli("run", "--transport", "memory", "--set", "run.duration_s=1", "--quiet",
         "--trace", str(tmp_path / "t.npz"))

@@ -160,6 +160,9 @@ def test_without_etc_both_triggers_fire_at_every_check(traj, motion):
 
 # --- the sensor in the paper's scenario ---------------------------------------------------------
 
+pytestmark = pytest.mark.xdist_group("core_properties")   # its module fixture: once, on one worker
+
+
 @pytest.fixture(scope="module")
 def first_2_s():
     return run_memory(config.load(None, ["run.duration_s=2"])).trace

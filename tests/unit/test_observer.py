@@ -109,6 +109,9 @@ def test_exponents_for_gamma_one_half_are_the_sheets():
     assert GAINS.exponents == pytest.approx((1 / 3, 5 / 3, 1 / 2, 5 / 4), rel=1e-15)
 
 
+pytestmark = pytest.mark.xdist_group("observer")   # its module fixture: once, on one worker
+
+
 @pytest.fixture(scope="module")
 def default_run():
     return run_memory(config.load(None, ["run.duration_s=6"]))

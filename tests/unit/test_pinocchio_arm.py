@@ -51,6 +51,9 @@ def table1_urdf(p) -> str:
             + "</robot>")
 
 
+pytestmark = pytest.mark.xdist_group("pinocchio_arm")   # its module fixture: once, on one worker
+
+
 @pytest.fixture(scope="module")
 def paper_urdf(tmp_path_factory):
     path = tmp_path_factory.mktemp("urdf") / "paper.urdf"

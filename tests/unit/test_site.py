@@ -79,6 +79,9 @@ def test_a_broken_page_fails_the_build(tmp_path, hooks):
     assert len(warnings) == 6, out
 
 
+pytestmark = pytest.mark.xdist_group("site")   # its module fixture: once, on one worker
+
+
 @pytest.fixture(scope="module")
 def hooks():
     spec = importlib.util.spec_from_file_location("docs_hooks", ROOT / "docs" / "hooks.py")
