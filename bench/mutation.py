@@ -86,6 +86,8 @@ GROUPS: dict[str, Group] = {
                "tests/unit/test_brake.py", "tests/property/test_schema.py",
                "tests/integration/test_reference_run.py",
                "tests/integration/test_outage.py::"
+               "test_the_brake_holds_the_arm_within_0_05_rad_where_the_fault_found_it",
+               "tests/integration/test_outage.py::"
                "test_the_brake_holds_the_arm_within_0_05_rad_for_30_s_and_the_run_converges_again",
                *IMPAIRED_MEMORY,
                "tests/integration/test_impaired_run.py::"

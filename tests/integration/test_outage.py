@@ -18,19 +18,32 @@ AWAY = "faults.controller_away_s=[5, 35]"     # 30 s of a 40 s run
 
 @pytest.fixture(scope="module")
 def brake():
-    return run_memory(config.load(None, [AWAY, 'control.on_controller_loss="brake"']))
+    """The first 3 s of the outage (the full 30 s and the return: under slow)."""
+    return run_memory(config.load(None, [AWAY, 'control.on_controller_loss="brake"',
+                                         "run.duration_s=8"]))
 
 
-def test_the_brake_holds_the_arm_within_0_05_rad_for_30_s_and_the_run_converges_again(brake):
-    rep, trace = brake.report, brake.trace
-    assert [e["event"] for e in rep["faults"]["events"]] == ["left (scripted)",
-                                                             "came back (scripted)"]
+def _held(rep, trace, outage_samples: int) -> None:
     assert max(rep["plant"]["brake_max_abs_hold_error"]) <= 0.05
-    q = trace["q"][5000:35000]
+    q = trace["q"][5000:5000 + outage_samples]
     assert np.abs(q - trace["q"][5000]).max() <= 0.05        # held where the fault found it
-    assert rep["plant"]["outage_samples"] == 30_000
+    assert rep["plant"]["outage_samples"] == outage_samples
     sample = rep["links"]["sample"]["per_joint"]
     assert all(p["sent_messages"] < 2000 for p in sample)     # nothing sent while it is away
+
+
+def test_the_brake_holds_the_arm_within_0_05_rad_where_the_fault_found_it(brake):
+    assert [e["event"] for e in brake.report["faults"]["events"]] == ["left (scripted)"]
+    _held(brake.report, brake.trace, 3000)
+
+
+@pytest.mark.slow
+def test_the_brake_holds_the_arm_within_0_05_rad_for_30_s_and_the_run_converges_again():
+    run = run_memory(config.load(None, [AWAY, 'control.on_controller_loss="brake"']))
+    rep, trace = run.report, run.trace
+    assert [e["event"] for e in rep["faults"]["events"]] == ["left (scripted)",
+                                                             "came back (scripted)"]
+    _held(rep, trace, 30_000)
     assert max(rep["tracking"]["abs_e_p_final"]) <= 1e-3
 
 
