@@ -29,10 +29,13 @@ SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
 CONNECT_TIMEOUT_S = 5.0       # an unreachable scheduler fails this fast
 TASK_RETRIES = 2              # a cell whose worker raised is tried this many more times
 # The embedded workers are forked, not spawned: a spawned worker imports Dask and numpy again, 2 s
-# of every study's start on a 2-core machine (docs/choices.md). Dask's own setting still decides
-# where the environment names one.
+# of every study's start on a 2-core machine (docs/choices.md); Dask's own setting still decides
+# where the environment names one. Their statistical profiler is off: it takes the GIL from the
+# run every 10 ms to walk its stack, for a dashboard panel nobody reads here.
 METHOD_ENV = "DASK_DISTRIBUTED__WORKER__MULTIPROCESSING_METHOD"
-_START = {} if METHOD_ENV in os.environ else {"distributed.worker.multiprocessing-method": "fork"}
+_START: dict[str, Any] = {"distributed.worker.profile.enabled": False}
+if METHOD_ENV not in os.environ:
+    _START["distributed.worker.multiprocessing-method"] = "fork"
 
 
 @contextlib.contextmanager
