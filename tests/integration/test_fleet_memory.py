@@ -189,6 +189,9 @@ def test_a_queue_of_one_on_a_bus_that_cannot_keep_up_overflows():
         net["sample"]["delivered"] + net["command"]["delivered"] + sum(by_joint.values())
         + out.network["in_flight_at_end"])
     assert rep["links"]["command"]["dropped"] == {}
+    # measure_from_s = 0 (the default): every drop counts after it, sample 0's at t = 0 too
+    assert net["sample"]["dropped_after"] == net["sample"]["dropped"] == {"overflow": sum(
+        by_joint.values())}
     assert out.network["utilisation"] == {"bus": pytest.approx(92 * 1080 / 100_000, abs=1e-12)}
     # from network.measure_from_s on: joint 1's samples of t >= 50 ms, dropped when they come
     later = run_fleet(config.load(None, [f"run.duration_s={samples / 1000}", "fleet.arms=1",

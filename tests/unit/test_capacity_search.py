@@ -65,6 +65,9 @@ def test_the_budget_period_sends_what_the_paper_sent():
                           "samples_run": 4000}) == 80
     assert budget_period({"error": "", "sample_messages_per_joint": 4000.0,
                           "samples_run": 4000}) == 1
+    # 39 per joint in 4000 samples: every 102.6, so every 103 (the docs' study), not 102
+    assert budget_period({"error": "", "sample_messages_per_joint": 39.0,
+                          "samples_run": 4000}) == 103
     with pytest.raises(ConfigError, match="message budget is unknown"):
         budget_period({"error": "boom", "sample_messages_per_joint": 1.0, "samples_run": 1})
 
