@@ -16,7 +16,7 @@ from etc_cosim.outputs.progress import Progress
 from etc_cosim.plant.node import PlantNode
 from etc_cosim.protocol import NETWORK, PER_JOINT, Node
 from etc_cosim.shell import wiring
-from etc_cosim.shell.reference import Outcome, StalledError
+from etc_cosim.shell.reference import Outcome, StalledError, plant_extra
 from etc_cosim.wire.endpoint import Endpoint, Wire
 from etc_cosim.wire.keys import Keys
 from etc_cosim.wire.schema import Codec
@@ -99,13 +99,7 @@ def arm_outcome(sc: Scenario, plant: PlantNode, ledgers: dict[str, dict[str, Any
                 net_report: dict[str, Any] | None = None) -> Outcome:
     """One arm's report and trace (`net_report`: the network's, when it ran elsewhere)."""
     ledgers = {**ledgers, NETWORK: sw.ledgers[arm].to_dict()} if sw is not None else ledgers
-    extra: dict[str, Any] = {"plant": plant.counters(),
-                             **wiring.report_extra(sc, plant.arm.model)}
-    if plant.stopped:
-        extra["stopped"] = plant.stopped
-    if plant.faults:
-        extra["faults"] = {"events": plant.faults,
-                           "on_controller_loss": sc.control.on_controller_loss}
+    extra = plant_extra(sc, plant)
     extra["network"] = sw.report(arm) if sw is not None else net_report
     if sc.fleet.arms >= 1:
         extra["fleet"] = {"arm": arm, "arms": sc.fleet.arms}

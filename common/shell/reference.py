@@ -11,6 +11,7 @@ import numpy as np
 from etc_cosim.config import Scenario
 from etc_cosim.outputs import report
 from etc_cosim.outputs.progress import Progress
+from etc_cosim.plant.node import PlantNode
 from etc_cosim.shell import wiring
 from etc_cosim.wire import memory
 from etc_cosim.wire.endpoint import Endpoint
@@ -55,6 +56,13 @@ def run_memory(sc: Scenario, progress: bool = False) -> Outcome:
         raise StalledError(f"the run stalled at sample {plant.k} of {plant.samples}")
     trace = plant.trace.arrays()
     ledgers = {ep.node.name: ep.ledger.to_dict() for ep in endpoints}
+    return Outcome(report.build(sc, trace, ledgers, wall, "memory", plant_extra(sc, plant)),
+                   trace, ledgers)
+
+
+def plant_extra(sc: Scenario, plant: PlantNode) -> dict[str, Any]:
+    """What a memory run's report says beyond its figures: the plant's counters, the arm and its
+    limits, where it stopped and the faults it saw."""
     extra: dict[str, Any] = {"plant": plant.counters(),
                              **wiring.report_extra(sc, plant.arm.model)}
     if plant.stopped:
@@ -62,4 +70,4 @@ def run_memory(sc: Scenario, progress: bool = False) -> Outcome:
     if plant.faults:
         extra["faults"] = {"events": plant.faults,
                            "on_controller_loss": sc.control.on_controller_loss}
-    return Outcome(report.build(sc, trace, ledgers, wall, "memory", extra), trace, ledgers)
+    return extra
