@@ -10,8 +10,10 @@ import pytest
 from etc_cosim import config, registry
 from etc_cosim.config import ConfigError
 from etc_cosim.core.laws import JointLaws, LawGains
+from etc_cosim.core.params import ParamError
 from etc_cosim.core.trajectory import SumOfSines
 from etc_cosim.core.triggers import Deadband, Dynamic, Paper, Periodic, Relative, SlackBudget
+from etc_cosim.core.triggers.periodic import PeriodicParams
 from etc_cosim.observer.fxo import NoObserver
 from etc_cosim.plant.sensor import Sensor
 from etc_cosim.shell import wiring
@@ -51,6 +53,21 @@ def test_periodic_with_an_offset_fires_first_at_the_offset_then_every_n_samples(
         [True, True, False, False, False, True, False, False, False, True]
     assert fires(Periodic(4, 0), [(0.0, 0.0, 0.0, 0.0, k == 0) for k in range(6)]) == \
         [True, False, False, False, True, False]
+
+
+def test_periodic_offsets_run_from_0_to_one_below_the_period_and_others_are_refused():
+    assert PeriodicParams(5, 0).offset_samples == 0
+    assert PeriodicParams(5, 4).offset_samples == 4
+    for bad in (5, -1):
+        with pytest.raises(ParamError) as e:
+            PeriodicParams(5, bad)
+        assert str(e.value) == f"offset_samples = {bad}: must be in 0 .. period_samples - 1"
+
+
+def test_periodic_built_from_its_parameters_keeps_its_offset():
+    t = Periodic.build(PeriodicParams(4, 1), None)   # the context is not read
+    assert fires(t, [(0.0, 0.0, 0.0, 0.0, k == 0) for k in range(6)]) == \
+        [True, True, False, False, False, True]
 
 
 def test_periodic_1_fires_every_sample():
