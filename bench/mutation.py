@@ -72,7 +72,8 @@ GROUPS: dict[str, Group] = {
     "core": Group(
         modules=("common/core", "plant/dynamics.py", "plant/disturbance.py", "plant/sensor.py",
                  "plant/actuator.py", "observer/fxo.py"),
-        tests=("tests/unit/test_laws.py", "tests/unit/test_triggers.py", "tests/unit/test_arm.py",
+        tests=("tests/unit/test_laws.py", "tests/unit/test_triggers.py",
+               "tests/unit/test_trigger_params.py", "tests/unit/test_arm.py",
                "tests/unit/test_pinocchio_arm.py", "tests/unit/test_dynamics.py",
                "tests/unit/test_observer.py", "tests/unit/test_brake.py",
                "tests/unit/test_compare_figures.py", "tests/property/test_core_properties.py",
