@@ -761,14 +761,9 @@ def _run(args: argparse.Namespace, sc: Scenario) -> int:
         return 0
     from etc_cosim.shell.launch import launch
 
-    role_args = _passthrough(args, ("scenario", "overrides", "clock", "timeout_s", "apply_at",
-                                    "spin_us", "no_hot_link", "lowlatency", "lease_ms",
-                                    "secure"))
-    role_args += ["--run-id", sc.run.run_id]
-    role_args += ["--no-pin"] if opts.pin_cpu is None else ["--pin-cpu", str(opts.pin_cpu)]
-    role_args += ["--rt-priority", str(opts.rt_priority)]
-    if args.verbose:
-        role_args.insert(0, "-v")
+    role_args = _role_flags(args, sc, opts, ("scenario", "overrides", "clock", "timeout_s",
+                                             "apply_at", "spin_us", "no_hot_link", "lowlatency",
+                                             "lease_ms", "secure"))
     plant_args = _passthrough(args, ("json", "trace", "quiet"))
     monitor_args = _passthrough(args, ("rerun_save", "rerun_connect", "rerun_spawn",
                                        "rerun_serve"))
@@ -818,15 +813,10 @@ def _run_networked(args: argparse.Namespace, sc: Scenario, opts: Options) -> int
 
         if args.routers < 1:
             raise OptionError(f"--routers = {args.routers}: must be >= 1")
-        role_args = _passthrough(args, ("scenario", "overrides", "timeout_s", "no_hot_link",
-                                        "lowlatency", "lease_ms"))
-        role_args += ["--run-id", sc.run.run_id]
+        role_args = _role_flags(args, sc, opts, ("scenario", "overrides", "timeout_s",
+                                                 "no_hot_link", "lowlatency", "lease_ms"))
         if getattr(args, "arms", None) is not None:
             role_args += ["--set", f"fleet.arms={args.arms}"]
-        role_args += ["--no-pin"] if opts.pin_cpu is None else ["--pin-cpu", str(opts.pin_cpu)]
-        role_args += ["--rt-priority", str(opts.rt_priority)]
-        if args.verbose:
-            role_args.insert(0, "-v")
         timeout = args.run_timeout_s or opts.run_timeout_s(sc.run.duration_s * arms)
         with tempfile.TemporaryDirectory(prefix="etc-cosim-fleet-") as tmp:
             jsons = [arm_path(args.json, a, arms) or Path(tmp) / f"report.arm{a}.json"
@@ -851,6 +841,16 @@ def _run_networked(args: argparse.Namespace, sc: Scenario, opts: Options) -> int
         print(f"etc-cosim run: {'; '.join(stopped)}", file=sys.stderr)
         return code or DIVERGED
     return code
+
+
+def _role_flags(args: argparse.Namespace, sc: Scenario, opts: Options,
+                names: tuple[str, ...]) -> list[str]:
+    """Every role's flags of a run: these parsed options, the run id, the CPU and priority."""
+    flags = ["-v"] if args.verbose else []
+    flags += _passthrough(args, names)
+    flags += ["--run-id", sc.run.run_id]
+    flags += ["--no-pin"] if opts.pin_cpu is None else ["--pin-cpu", str(opts.pin_cpu)]
+    return [*flags, "--rt-priority", str(opts.rt_priority)]
 
 
 def _passthrough(args: argparse.Namespace, names: tuple[str, ...]) -> list[str]:

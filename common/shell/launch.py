@@ -72,27 +72,48 @@ def _stop_all(children: list[Child], grace_s: float) -> None:
             c.proc.wait()
 
 
+class _Launch:
+    """What a launch starts and must stop: the signals it catches while the roles run, the
+    infrastructure (routers, a monitor) and the roles. Leaving it stops the roles, then the
+    infrastructure, and gives the signals their former handlers back."""
+
+    def __init__(self, opts: Options):
+        self.opts = opts
+        self.interrupted: list[int] = []
+        self.infra: list[Child] = []
+        self.roles: list[Child] = []
+
+    def __enter__(self) -> _Launch:
+        self._old = {s: signal.signal(s, lambda signum, _f: self.interrupted.append(signum))
+                     for s in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        _stop_all(self.roles, self.opts.roles_stop_s)
+        _stop_all(self.infra, self.opts.infra_stop_s)
+        for s, h in self._old.items():
+            signal.signal(s, h)
+
+    def routers(self, n: int, lowlatency: bool, secure: str | None) -> list[str]:
+        """`n` local routers, each linked to those before it (one fabric); their endpoints."""
+        connect: list[str] = []
+        for _ in range(n):
+            endpoint = f"{'tls' if secure else 'tcp'}/127.0.0.1:{free_port()}"
+            self.infra.append(_start_router(endpoint, lowlatency, secure, self.opts,
+                                            list(connect)))
+            connect.append(endpoint)
+        return connect
+
+
 def launch(role_args: list[str], plant_args: list[str], connect: list[str],
            run_timeout_s: float, lowlatency: bool, monitor_args: list[str] | None = None,
            secure: str | None = None, opts: Options | None = None, routers: int = 1) -> int:
     """Start (`routers` linked routers and) the roles, wait for the plant, stop everything;
     return the plant's code. Every role gets every router's endpoint; the controller tries
     them in another order than the others, so that no one router carries the whole run."""
-    interrupted = []
-
-    def on_signal(signum: int, _frame: Any) -> None:
-        interrupted.append(signum)
-
     opts = opts or Options()
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    infra: list[Child] = []
-    roles: list[Child] = []
-    try:
-        if not connect:
-            for _ in range(routers):    # each linked to those before it: one fabric
-                endpoint = f"{'tls' if secure else 'tcp'}/127.0.0.1:{free_port()}"
-                infra.append(_start_router(endpoint, lowlatency, secure, opts, list(connect)))
-                connect.append(endpoint)
+    with _Launch(opts) as run:
+        connect = list(connect) or run.routers(routers, lowlatency, secure)
 
         def net(role: str) -> list[str]:
             order = connect[1:] + connect[:1] if role == CONTROLLER else connect
@@ -102,26 +123,23 @@ def launch(role_args: list[str], plant_args: list[str], connect: list[str],
 
         watched: list[str] = []
         if monitor_args:   # on another CPU than pinned roles: it must never slow them down
-            infra.append(_spawn(MONITOR, [*_other_cpu(role_args), *net(MONITOR), *monitor_args]))
+            run.infra.append(_spawn(MONITOR, [*_other_cpu(role_args), *net(MONITOR),
+                                              *monitor_args]))
             watched = ["--monitor"]      # every role waits for it: it hears all from the first
         for role in (*(r for r in ROLES if r != PLANT), PLANT):   # the plant last: it waits
-            roles.append(_spawn(role, [*role_args, *net(role), *watched,
-                                       *(plant_args if role == PLANT else [])]))
-        code = _watch(roles, run_timeout_s, interrupted, opts)
+            run.roles.append(_spawn(role, [*role_args, *net(role), *watched,
+                                           *(plant_args if role == PLANT else [])]))
+        code = _watch(run.roles, run_timeout_s, run.interrupted, opts)
         if monitor_args:
+            monitor = run.infra[-1].proc
             try:
-                infra[-1].proc.wait(timeout=opts.monitor_finish_s)   # let it finish recording
+                monitor.wait(timeout=opts.monitor_finish_s)   # let it finish recording
             except subprocess.TimeoutExpired:
                 print("etc-cosim run: the monitor did not finish its recording", file=sys.stderr)
                 code = code or 1
             else:
-                code = code or (1 if infra[-1].proc.returncode else 0)
+                code = code or (1 if monitor.returncode else 0)
         return code
-    finally:
-        _stop_all(roles, opts.roles_stop_s)
-        _stop_all(infra, opts.infra_stop_s)
-        for s, h in old.items():
-            signal.signal(s, h)
 
 
 def _other_cpu(role_args: list[str]) -> list[str]:
@@ -187,32 +205,14 @@ def launch_fleet(role_args: list[str], plant_args: list[list[str]], connect: lis
     """A networked run on Zenoh: (`routers` linked routers,) the network component and, for
     each arm i, its observer, controller and plant with `--arm i` and the plant's flags
     `plant_args[i]`. Returns the first failing plant's code, else 0."""
-    interrupted = []
-
-    def on_signal(signum: int, _frame: Any) -> None:
-        interrupted.append(signum)
-
     opts = opts or Options()
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    infra: list[Child] = []
-    roles: list[Child] = []
-    try:
-        connect = list(connect)
-        if not connect:
-            for _ in range(routers):
-                endpoint = f"tcp/127.0.0.1:{free_port()}"
-                infra.append(_start_router(endpoint, lowlatency, None, opts, list(connect)))
-                connect.append(endpoint)
+    with _Launch(opts) as run:
+        connect = list(connect) or run.routers(routers, lowlatency, None)
         net = ["--connect", connect[0], "--listen", "tcp/127.0.0.1:0"]
-        roles.append(_spawn(NETWORK, [*role_args, *net]))
+        run.roles.append(_spawn(NETWORK, [*role_args, *net]))
         for a in range(len(plant_args)):
             for role in (OBSERVER, CONTROLLER):
-                roles.append(_spawn(role, [*role_args, "--arm", str(a), *net]))
+                run.roles.append(_spawn(role, [*role_args, "--arm", str(a), *net]))
         for a, pa in enumerate(plant_args):      # the plants last: they wait for the others
-            roles.append(_spawn(PLANT, [*role_args, "--arm", str(a), *net, *pa]))
-        return _watch(roles, run_timeout_s, interrupted, opts, plants=len(plant_args))
-    finally:
-        _stop_all(roles, opts.roles_stop_s)
-        _stop_all(infra, opts.infra_stop_s)
-        for s, h in old.items():
-            signal.signal(s, h)
+            run.roles.append(_spawn(PLANT, [*role_args, "--arm", str(a), *net, *pa]))
+        return _watch(run.roles, run_timeout_s, run.interrupted, opts, plants=len(plant_args))
